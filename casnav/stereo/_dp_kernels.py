@@ -34,6 +34,8 @@ INF = np.float32(1e9)  # "impossible" cost; never reached by real sums (< 2^24)
 
 FLAG_ON_PATH = np.uint8(1)  # pixel matched by an optimal scanline sequence
 FLAG_LR_OK = np.uint8(2)  # left and right min-marginal winners agree
+SOLVER_MARGINALS = 0  # forward–backward min-marginals (winner per pixel, LR check of marginals)
+SOLVER_PATH = 1  # forward pass + backtracking of one optimal sequence (BT's own formulation)
 
 
 @njit(nogil=True, cache=True)
@@ -143,9 +145,10 @@ def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, kapp
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar):
+def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
     """phi[x, 1 + δ, l] = best cost of a sequence of scanline l whose last match is (x, δ);
-    estar[l] = the optimum E* of scanline l (a sequence ending at x < W − 1 pays st once more).
+    estar[l] = the optimum E* of scanline l (a sequence ending at x < W − 1 pays st once more);
+    endx[l] (int32) = the first column where an optimal sequence ends.
 
     cost, phi: (W, nd+2, LANES) float32. jump: (W, LANES) float32 penalty of a jump landing on x.
     ks: slant cost (INF = off); st: cost of skipping pixels before the first match.
@@ -163,6 +166,7 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar):
             phi[0, d, l] = min(cost[0, d, l], INF)
     for l in range(nl):
         estar[l] = INF
+        endx[l] = 0
     for x in range(1, w):
         prev = phi[x - 1]
         for l in range(nl):
@@ -172,7 +176,10 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar):
                 suff[d, l] = s[l]
                 s[l] = min(s[l], prev[d, l])
         for l in range(nl):  # s = min_δ phi[x-1]: a sequence may end there (and pay st)
-            estar[l] = min(estar[l], s[l] + st)
+            e = s[l] + st
+            if e < estar[l]:
+                estar[l] = e
+                endx[l] = x - 1
         if x > 1:  # left occlusion: diag[δ] = min_{k≥1} phi[x-1-k, δ-k]
             pp = phi[x - 2]
             for d in range(2, nd + 1):
@@ -192,7 +199,9 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar):
             cur[nd + 1, l] = INF
     for d in range(1, nd + 1):  # sequences ending at the last pixel skip nothing
         for l in range(nl):
-            estar[l] = min(estar[l], phi[w - 1, d, l])
+            if phi[w - 1, d, l] < estar[l]:
+                estar[l] = phi[w - 1, d, l]
+                endx[l] = w - 1
 
 
 @njit(nogil=True, cache=True, fastmath=True)
@@ -282,11 +291,28 @@ def _backward_decide(d0, cost, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, pref,
         _decide_column(x, d0, cost, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win, best_m, margin)
 
 
+@njit(nogil=True, cache=True, fastmath=True, inline="always")
+def _subpixel(cost, x, l, d0, bdl, subpixel):
+    """Disparity px of winner index bdl (δ = d0 + bdl) of lane l at column x, refined by a
+    parabola through the aggregated costs of its neighbours when ``subpixel``."""
+    nd = cost.shape[1] - 2
+    v = np.float32(d0 + bdl)
+    if subpixel and bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x:
+        cm = cost[x, bdl, l]
+        c0 = cost[x, bdl + 1, l]
+        cp = cost[x, bdl + 2, l]
+        den = cm - 2 * c0 + cp
+        if den > 0:
+            off = np.float32(0.5) * (cm - cp) / den
+            v = np.float32(d0 + bdl + min(max(off, np.float32(-0.5)), np.float32(0.5)))
+    return v
+
+
 @njit(nogil=True, cache=True, fastmath=True)
 def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp, flags, marg):
-    """On-path flags, LR check and subpixel; writes lanes to rows row0.. of the (W, Hp) outputs."""
+    """Marginals solver: on-path flags, LR check and subpixel; writes lanes to rows row0.. of the
+    (W, Hp) outputs."""
     w, n2, nl = cost.shape
-    nd = n2 - 2
     for l in range(nl):
         for x in range(w):
             bdl = win[x, l]
@@ -295,18 +321,103 @@ def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, r
                 f |= FLAG_ON_PATH
             if x >= d0 and abs(right_best[x - d0 - bdl, l] - bdl) <= lr_tol:
                 f |= FLAG_LR_OK
-            v = np.float32(d0 + bdl)
-            if subpixel and bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x:
-                cm = cost[x, bdl, l]
-                c0 = cost[x, bdl + 1, l]
-                cp = cost[x, bdl + 2, l]
-                den = cm - 2 * c0 + cp
-                if den > 0:
-                    off = np.float32(0.5) * (cm - cp) / den
-                    v = np.float32(d0 + bdl + min(max(off, np.float32(-0.5)), np.float32(0.5)))
-            disp[x, row0 + l] = v
+            disp[x, row0 + l] = _subpixel(cost, x, l, d0, bdl, subpixel)
             flags[x, row0 + l] = f
             marg[x, row0 + l] = margin[x, l]
+
+
+@njit(nogil=True, cache=True)
+def _backtrack(cost, phi, jump, ks, st, estar, endx, pathi):
+    """Path solver: one optimal sequence of each lane, traced back from its end through φ.
+    pathi[x, l] (int32) = 1 + δ − d0 of the match of left pixel x, 0 = unmatched (occluded).
+    Each step finds a predecessor whose φ plus transition cost equals φ(x, δ) − c(x, δ) (exact:
+    the sums are integers in float32), so the traced sequence costs exactly E*."""
+    w, n2, nl = cost.shape
+    nd = n2 - 2
+    for l in range(nl):
+        for x in range(w):
+            pathi[x, l] = 0
+        if estar[l] >= INF:
+            continue
+        x = endx[l]
+        target = estar[l] if x == w - 1 else estar[l] - st
+        i = 0
+        for j in range(1, nd + 1):
+            if phi[x, j, l] == target:
+                i = j
+                break
+        while i > 0:
+            pathi[x, l] = i
+            if x == 0:
+                break
+            v = phi[x, i, l] - cost[x, i, l]
+            if phi[x - 1, i, l] == v:
+                x -= 1
+                continue
+            if ks < INF:
+                if phi[x - 1, i - 1, l] + ks == v:
+                    x -= 1
+                    i -= 1
+                    continue
+                if phi[x - 1, i + 1, l] + ks == v:
+                    x -= 1
+                    i += 1
+                    continue
+            if v == st:  # the sequence starts here
+                break
+            p = jump[x, l]
+            nxt = 0
+            for j in range(i + 1, nd + 1):  # right occlusion: from a larger disparity
+                if phi[x - 1, j, l] + p == v:
+                    nxt = j
+                    break
+            if nxt > 0:
+                x -= 1
+                i = nxt
+                continue
+            for k in range(1, min(x - 1, i - 1) + 1):  # left occlusion of k left pixels
+                if phi[x - 1 - k, i - k, l] + p == v:
+                    nxt = k
+                    break
+            if nxt == 0:  # unreachable while the sums are exact
+                break
+            x -= 1 + nxt
+            i -= nxt
+
+
+@njit(nogil=True, cache=True, fastmath=True)
+def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill):
+    """Path solver outputs. Matched pixels take their path disparity (subpixel); an unmatched
+    (occluded) pixel takes the smaller of the nearest matches left and right of it on its
+    scanline (BT: an occluded pixel belongs to the farther surface). margin = curvature of the
+    aggregated cost at the match, c(δ−1) − 2c(δ) + c(δ+1) (0 where it is not defined). Every pixel
+    passes the LR check: the path's matches are one-to-one by construction.
+    Scratch fill (W,) int32."""
+    w, n2, nl = cost.shape
+    nd = n2 - 2
+    for l in range(nl):
+        last = 0
+        for x in range(w):  # nearest match to the left
+            if pathi[x, l] > 0:
+                last = pathi[x, l]
+            fill[x] = last
+        last = 0
+        for x in range(w - 1, -1, -1):  # and to the right: the smaller disparity
+            i = pathi[x, l]
+            f = FLAG_LR_OK
+            if i > 0:
+                last = i
+                f |= FLAG_ON_PATH
+            else:
+                i = fill[x] if last == 0 else (last if fill[x] == 0 else min(fill[x], last))
+                i = max(i, 1)
+            bdl = i - 1
+            disp[x, row0 + l] = _subpixel(cost, x, l, d0, bdl, subpixel)
+            flags[x, row0 + l] = f
+            m = np.float32(0)
+            if 0 < bdl < nd - 1 and d0 + bdl + 1 <= x:
+                m = max(cost[x, bdl, l] - 2 * cost[x, bdl + 1, l] + cost[x, bdl + 2, l], np.float32(0))
+            marg[x, row0 + l] = m
 
 
 @njit(nogil=True, cache=True)
@@ -317,7 +428,7 @@ def work_size(w, ndisp):
 
 @njit(nogil=True, cache=True)
 def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_lo, blk_hi, radius,
-                       kappa_r, kappa_slant, start_cost, lr_tol, subpixel, disp, flags, marg, work):
+                       kappa_r, kappa_slant, start_cost, lr_tol, subpixel, solver, disp, flags, marg, work):
     """BT dissimilarity, (2r+1)² box aggregation, forward/backward scanline DP and min-marginal
     decision for row blocks b0 ≤ b < b1 (rows b·LANES .. b·LANES + LANES − 1). Buffers are
     allocated once per call, never per row.
@@ -331,8 +442,10 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
     the union of their ranges: the scanlines of those blocks see the states of that range only).
     kappa_r, kappa_slant (< 0 = off),
     start_cost: float32, aggregated half-gray-level units (start_cost also ends a sequence).
-    Out (W, Hp), transposed: disp float32 px, flags uint8 (FLAG_*), marg float32 (second-best −
-    best marginal). work: float32 scratch of at least ``work_size(W, ndisp)`` (the cost volume
+    solver: SOLVER_MARGINALS (forward–backward min-marginals, winner per pixel, LR check of the
+    marginals) or SOLVER_PATH (forward pass + backtracking of one optimal sequence: about half the
+    DP work). Out (W, Hp), transposed: disp float32 px, flags uint8 (FLAG_*), marg float32
+    (second-best − best marginal, or aggregated cost with SOLVER_PATH). work: float32 scratch of at least ``work_size(W, ndisp)`` (the cost volume
     and φ; kept by the caller across calls so the large buffers are not re-faulted each call).
     """
     w = l2.shape[1]
@@ -351,6 +464,9 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
     col_f = np.empty((6, (ndm + 2) * nl), np.float32)
     mcol_f = np.empty(ndm * nl, np.float32)
     estar = np.empty(nl, np.float32)
+    endx = np.empty(nl, np.int32)
+    pathi = np.empty((w, nl), np.int32)
+    fill = np.empty(w, np.int32)
     jb = np.empty((w, nl), np.float32)
     s = np.empty(nl, np.float32)
     b = np.empty(nl, np.float32)
@@ -390,9 +506,13 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
                 for l in range(nl):
                     jb[x, l] = jump[x, row0 + l]
             cost = vol[bi]
-            _forward(cost, jb, ks, st, phi, sa, sb, sc, s, estar)
-            _backward_decide(d0, cost, phi, estar, jb, ks, st, pa, pb, pc, sa, sb, sc, s, mcol, b,
-                             bd, b2, right_val, right_best, win, best_m, margin)
-            _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp,
-                          flags, marg)
+            _forward(cost, jb, ks, st, phi, sa, sb, sc, s, estar, endx)
+            if solver == SOLVER_PATH:
+                _backtrack(cost, phi, jb, ks, st, estar, endx, pathi)
+                _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill)
+            else:
+                _backward_decide(d0, cost, phi, estar, jb, ks, st, pa, pb, pc, sa, sb, sc, s, mcol, b,
+                                 bd, b2, right_val, right_best, win, best_m, margin)
+                _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp,
+                              flags, marg)
         s0 += nblk

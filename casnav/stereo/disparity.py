@@ -46,6 +46,7 @@ from casnav.stereo.postprocess import fill_holes, vertical_median
 from casnav.stereo.sgbm import sgbm_disparity
 
 METHODS = ("bt-dp", "sgbm")
+SOLVERS = {"path": K.SOLVER_PATH, "marginals": K.SOLVER_MARGINALS}
 COARSE_SCALE = 2  # coarse-to-fine: the coarse pass runs at 1/COARSE_SCALE of the width and height
 COARSE_MIN_WIDTH_PX = 32  # coarse-to-fine never recurses below this width, whatever the parameters
 HALF_GRAY = 2  # kernels work on doubled intensities (exact half-pixel interpolation)
@@ -188,6 +189,8 @@ class BTDPMatcher:
     def __init__(self, params: DepthParams = DepthParams()):
         if params.ndisp < 2:
             raise ValueError(f"ndisp must be >= 2, got {params.ndisp}")
+        if params.dp_solver not in SOLVERS:
+            raise ValueError(f"unknown dp_solver {params.dp_solver!r}; use one of {', '.join(SOLVERS)}")
         if params.window_radius_px < 0:
             raise ValueError(f"window_radius_px must be >= 0, got {params.window_radius_px}")
         self.params = params
@@ -293,7 +296,8 @@ class BTDPMatcher:
             self._work = [np.empty(need, np.float32) for _ in spans]
         self._run_spans(spans, lambda i: K.scanline_dp_blocks(
             l2, lmin, lmax, r2, rmin, rmax, jump, spans[i][0], spans[i][1], nd, blk_lo, blk_hi, r,
-            kr, ks, start, int(p.lr_tol_px), bool(p.subpixel), disp, flags, margin, self._work[i]))
+            kr, ks, start, int(p.lr_tol_px), bool(p.subpixel), SOLVERS[p.dp_solver], disp, flags, margin,
+            self._work[i]))
         flags = flags.T[:h]
         return RawDP(np.ascontiguousarray(disp.T[:h]), (flags & K.FLAG_ON_PATH) > 0,
                      (flags & K.FLAG_LR_OK) > 0, margin.T[:h] / np.float32(u))

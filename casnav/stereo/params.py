@@ -29,9 +29,14 @@ class DepthParams:
     edge_threshold: float = 8.0  # |dI/dx| of the left image (gray levels) that makes a jump "at an edge"
     edge_reach_px: int = 2  # an edge counts for jumps up to this many px away (window fattening)
     untextured_jump_factor: float = 3.0  # jumps away from intensity edges cost this many kappa_occ
+    # "path": forward DP + backtracking of one optimal sequence per scanline (BT's formulation);
+    # "marginals": forward-backward min-marginals (winner per pixel, LR check of the marginals,
+    # marginal-gap confidence) at about twice the DP work
+    dp_solver: str = "path"
     occluded_invalid: bool = True  # pixels the DP leaves unmatched (BT occlusions) are invalid
     median: int = 5  # the paper's vertical median across scanlines (streak removal): odd size, <= 1 = off
-    lr_check: bool = True  # left-right consistency of the min-marginal winners
+    lr_check: bool = True  # left-right consistency of the min-marginal winners ("marginals" solver;
+    # the "path" solver's matches are one-to-one, consistent by construction)
     lr_tol_px: int = 1  # max |d_left - d_right| accepted by the LR check, px
     subpixel: bool = True  # parabola fit on the aggregated dissimilarity
     fill: bool = True  # fill invalid pixels (row-wise background fill) to get a dense map
@@ -39,7 +44,9 @@ class DepthParams:
     segment_k: float = 300.0  # FH scale parameter k (larger = bigger regions), gray levels
     segment_min_size_px: int = 40  # FH regions smaller than this are merged, px
     segment_max_size_px: int = 4000  # only regions up to this size are smoothed (planar-ish), px
-    confidence_margin: float = 4.0  # marginal gap (gray levels per window pixel) giving confidence 1
+    # gap (gray levels per window pixel) giving confidence 1: of the min-marginals ("marginals"
+    # solver) or of the aggregated cost to the best disparity more than 1 px away ("path")
+    confidence_margin: float = 4.0
     # Coarse-to-fine: a full-range BT-DP at half size bounds the disparities searched by each
     # block of 16 rows at full size (cost volume and DP shrink with the range)
     coarse_to_fine: bool = True

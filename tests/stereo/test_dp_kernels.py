@@ -21,9 +21,12 @@ def bt_dissimilarity(lrow, rrow, x, y):
     return min(dbar(lrow, rrow, x, y), dbar(rrow, lrow, y, x))
 
 
-def reference(left, right, p: DepthParams, row_lo=None, row_hi=None):
+def reference(left, right, p: DepthParams, row_lo=None, row_hi=None, detail=None):
     """Returns disp (subpixel per params), on_path, lr_ok, margin (half-gray units, None = none).
-    row_lo, row_hi: (H,) disparity range lo <= d < hi of each scanline (default 0..ndisp-1)."""
+    row_lo, row_hi: (H,) disparity range lo <= d < hi of each scanline (default 0..ndisp-1).
+    detail: None or a list that receives, per scanline, a dict of its match costs ``c``
+    {(x, d): cost}, min-marginals ``M``, optimum ``e_star``, jump penalties ``P``, ``ks`` (None =
+    no slant steps) and ``st`` (start/end cost), all in half-gray units."""
     h, w = left.shape
     nd, r = p.ndisp, p.window_radius_px
     u = 2 * (2 * r + 1) ** 2
@@ -93,6 +96,8 @@ def reference(left, right, p: DepthParams, row_lo=None, row_hi=None):
             psi[x, d] = best + c[x, d]
         M = {s_: phi[s_] + psi[s_] - c[s_] for s_ in states}
         e_star = min(M.values())
+        if detail is not None:
+            detail.append({"c": c, "M": M, "e_star": e_star, "P": P, "ks": ks, "st": st})
         win = []
         for x in range(w):
             ds = [d for d in range(lo, hi) if (x, d) in M]
@@ -157,7 +162,7 @@ def test_kernel_equals_reference(rng, h, w, nd, radius, ks, subpixel, threads, p
     left, right = _random_pair(rng, h, w, shift=2)
     p = DepthParams(ndisp=nd, window_radius_px=radius, kappa_slant=ks, subpixel=subpixel,
                     threads=threads, kappa_occ=10.0, kappa_r=20.0, edge_threshold=30.0,
-                    prefilter=pre, intensity_weight=0.25)
+                    prefilter=pre, intensity_weight=0.25, dp_solver="marginals")
     bounds, row_lo, row_hi = _random_bounds(rng, h, nd) if banded else (None, None, None)
     m = BTDPMatcher(p)
     try:
@@ -200,3 +205,67 @@ def test_jump_penalties_cheap_only_near_edges():
     u = 2 * 9
     assert set(np.unique(j)) == {10 * u, 30 * u}
     np.testing.assert_array_equal(np.flatnonzero(j[0] == 10 * u), [5, 6, 7])
+
+
+def sequence_cost(matches, row, w):
+    """Cost of a scanline's match sequence [(x, d), ...] (x increasing) under the reference model:
+    match costs, the cheapest allowed transition between consecutive matches, start and end costs.
+    Asserts that every transition obeys ordering and uniqueness."""
+    c, P, ks, st = row["c"], row["P"], row["ks"], row["st"]
+    total = sum(c[m] for m in matches)
+    total += (st if matches[0][0] > 0 else 0) + (st if matches[-1][0] < w - 1 else 0)
+    for (x1, d1), (x2, d2) in zip(matches, matches[1:]):
+        options = []
+        if x2 == x1 + 1 and d2 == d1:
+            options.append(0)
+        if x2 == x1 + 1 and abs(d2 - d1) == 1 and ks is not None:
+            options.append(ks)
+        if x2 == x1 + 1 and d2 < d1:  # right occlusion
+            options.append(P[x2])
+        if x2 > x1 + 1 and d2 - d1 == x2 - x1 - 1:  # left occlusion of x2 - x1 - 1 pixels
+            options.append(P[x2])
+        assert options, f"transition {(x1, d1)} -> {(x2, d2)} breaks ordering/uniqueness"
+        total += min(options)
+    return total
+
+
+@pytest.mark.parametrize("banded", [False, True])
+@pytest.mark.parametrize("h,w,nd,radius,ks,subpixel,threads,pre", CASES)
+def test_path_solver_traces_an_optimal_sequence(rng, h, w, nd, radius, ks, subpixel, threads, pre, banded):
+    """The "path" solver returns, per scanline, a valid sequence of exactly the optimal cost E*
+    whose matches all lie on optimal paths; unmatched pixels take the smaller neighbouring match;
+    the margin is the cost curvature at the match."""
+    left, right = _random_pair(rng, h, w, shift=2)
+    p = DepthParams(ndisp=nd, window_radius_px=radius, kappa_slant=ks, subpixel=False,
+                    threads=threads, kappa_occ=10.0, kappa_r=20.0, edge_threshold=30.0,
+                    prefilter=pre, intensity_weight=0.25, dp_solver="path")
+    bounds, row_lo, row_hi = _random_bounds(rng, h, nd) if banded else (None, None, None)
+    m = BTDPMatcher(p)
+    try:
+        raw = m.raw(left, right, bounds)
+    finally:
+        m.close()
+    rows = []
+    reference(left, right, p, row_lo, row_hi, detail=rows)
+    u = 2 * (2 * radius + 1) ** 2
+    assert raw.lr_ok.all()
+    for y, row in enumerate(rows):
+        d = raw.disparity_px[y].astype(int)
+        matched = [(x, int(d[x])) for x in range(w) if raw.on_path[y, x]]
+        assert matched, f"row {y}: no match"
+        for x, dx in matched:
+            assert row["M"][x, dx] == row["e_star"], f"row {y} x {x}: match not on an optimal path"
+        assert sequence_cost(matched, row, w) == row["e_star"]
+        xs = [x for x, _ in matched]
+        for x in range(w):
+            if not raw.on_path[y, x]:
+                lo = [dd for xx, dd in matched if xx < x][-1:]
+                hi = [dd for xx, dd in matched if xx > x][:1]
+                assert d[x] == max(min(lo + hi), 0 if row_lo is None else int(row_lo[y]))
+            else:
+                c = row["c"]
+                dx = int(d[x])
+                if (x, dx - 1) in c and (x, dx + 1) in c:
+                    want = max(c[x, dx - 1] - 2 * c[x, dx] + c[x, dx + 1], 0)
+                    assert raw.margin[y, x] * u == pytest.approx(want, abs=1e-3)
+        assert xs == sorted(xs)
