@@ -54,10 +54,32 @@ def mode_depth(depth_m: np.ndarray, params: ObjectParams = ObjectParams()) -> fl
     return float(np.exp(np.median(logz[near])))
 
 
-def depth_tolerance_m(depth_m: float, params: ObjectParams = ObjectParams()) -> float:
-    """Half-extent in depth of an object at ``depth_m`` (metres): its physical depth extent plus
-    a fraction of its depth for stereo error."""
-    return params.object_depth_extent_m + params.depth_tol_rel * depth_m
+def depth_range_m(depth_m: float, params: ObjectParams = ObjectParams(),
+                  fb_px_m: float | None = None, sigma_disparity_px: float | None = None) -> tuple[float, float]:
+    """(near, far) metres of the depths that belong to an object at ``depth_m``: its physical
+    half-extent ``object_depth_extent_m`` either side, widened by ``depth_sigmas`` disparity
+    sigmas (``point_disparity_sigma_px``) of a point's stereo depth, i.e. in disparity space
+    d = fB/Z, where the error is Gaussian and does not grow with depth (so the range in metres
+    grows as Z², and is asymmetric: far more room behind than in front of a far object).
+    fb_px_m: focal length × baseline, px·m; None = no stereo noise (the physical extent only).
+    sigma_disparity_px: the points' disparity sigma, px; None = ``point_disparity_sigma_px``.
+    """
+    near = max(depth_m - params.object_depth_extent_m, 1e-3)
+    far = depth_m + params.object_depth_extent_m
+    if fb_px_m is None or fb_px_m <= 0:
+        return near, far
+    sd = params.point_disparity_sigma_px if sigma_disparity_px is None else sigma_disparity_px
+    tol_d = params.depth_sigmas * sd
+    d_far = fb_px_m / far - tol_d
+    return fb_px_m / (fb_px_m / near + tol_d), (fb_px_m / d_far if d_far > 0 else np.inf)
+
+
+def in_depth_range(z: np.ndarray, depth_m: float, params: ObjectParams = ObjectParams(),
+                   fb_px_m: float | None = None, sigma_disparity_px: float | None = None) -> np.ndarray:
+    """(N,) bool: depths ``z`` (metres) inside ``depth_range_m(depth_m, ...)``."""
+    lo, hi = depth_range_m(depth_m, params, fb_px_m, sigma_disparity_px)
+    z = np.asarray(z, np.float64)
+    return (z >= lo) & (z <= hi)
 
 
 def prior_size_px(depth_m: float, f_px: float, params: ObjectParams = ObjectParams()) -> tuple[float, float]:
@@ -108,13 +130,19 @@ def ransac_box(points_px: np.ndarray, size_px: tuple[float, float], iterations: 
 
 def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
                  params: ObjectParams = ObjectParams(),
-                 rng: np.random.Generator | None = None) -> list[BoxFit]:
+                 rng: np.random.Generator | None = None, baseline_m: float | None = None,
+                 sigma_disparity_px: float | None = None) -> list[BoxFit]:
     """All objects among the moving points, in the order found (largest depth mode first); a new
     box touching an earlier one at the same depth is merged into it before the next search.
 
     points_px: (N, 2) float, px, the moving points only.  depth_m: (N,) float, metres, NaN = unknown.
     f_px: focal length, px.  rng: randomness of RANSAC (seeded by the caller).
+    baseline_m: stereo baseline, m: points belong to an object within its depth range including
+    the stereo noise (``depth_range_m``, with ``sigma_disparity_px``); None = within its
+    physical depth extent only.
     """
+    fb = None if baseline_m is None else f_px * baseline_m
+    sd = sigma_disparity_px
     rng = np.random.default_rng(0) if rng is None else rng
     p = np.asarray(points_px, np.float64).reshape(-1, 2)
     z = np.asarray(depth_m, np.float64).reshape(-1)
@@ -127,7 +155,7 @@ def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
         zm = mode_depth(z[remaining], params)
         if zm is None:
             break
-        near = remaining[np.abs(z[remaining] - zm) <= depth_tolerance_m(zm, params)]
+        near = remaining[in_depth_range(z[remaining], zm, params, fb, sd)]
         if near.size < params.min_points:
             remaining = np.setdiff1d(remaining, near)
             continue
@@ -136,7 +164,7 @@ def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
         if members.size < params.min_points:
             remaining = np.setdiff1d(remaining, near)  # scattered points at this depth: no object
             continue
-        fits = merge_fits(fits + [BoxFit(box, float(np.median(z[members])), members)], p, z, f_px, params)
+        fits = merge_fits(fits + [BoxFit(box, float(np.median(z[members])), members)], p, z, f_px, params, fb, sd)
         remaining = np.setdiff1d(remaining, members)
     return fits
 
@@ -149,9 +177,11 @@ def box_gap_px(a, b) -> float:
 
 
 def merge_fits(fits: list[BoxFit], points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
-               params: ObjectParams = ObjectParams()) -> list[BoxFit]:
-    """Merge boxes of one object: depths within the object's depth tolerance and a metric gap
-    below ``merge_gap_m`` at that depth. points_px/depth_m: the arrays the fits index into."""
+               params: ObjectParams = ObjectParams(), fb_px_m: float | None = None,
+               sigma_disparity_px: float | None = None) -> list[BoxFit]:
+    """Merge boxes of one object: the farther depth within the nearer one's depth range
+    (``depth_range_m``) and a metric gap below ``merge_gap_m`` at that depth.
+    points_px/depth_m: the arrays the fits index into."""
     fits = list(fits)
     merged = True
     while merged and len(fits) > 1:
@@ -160,7 +190,8 @@ def merge_fits(fits: list[BoxFit], points_px: np.ndarray, depth_m: np.ndarray, f
             for j in range(i + 1, len(fits)):
                 a, b = fits[i], fits[j]
                 zmin = min(a.depth_m, b.depth_m)
-                if abs(a.depth_m - b.depth_m) > depth_tolerance_m(zmin, params):
+                lo, hi = depth_range_m(zmin, params, fb_px_m, sigma_disparity_px)
+                if not lo <= max(a.depth_m, b.depth_m) <= hi:
                     continue
                 if box_gap_px(a.box, b.box) > params.merge_gap_m * f_px / zmin:
                     continue

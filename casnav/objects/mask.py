@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from casnav.objects._mask_kernels import grow_region
-from casnav.objects.boxes import depth_tolerance_m
+from casnav.objects.boxes import depth_range_m
 from casnav.objects.params import ObjectParams
 
 
@@ -78,20 +78,25 @@ def object_window(seeds_px: np.ndarray, depth_m: float, f_px: float, image_size:
 
 def grow_object_mask(depth_m: np.ndarray, blocked: np.ndarray, labels: np.ndarray,
                      seeds_px: np.ndarray, object_depth_m: float, label: int,
-                     window: tuple[int, int, int, int], params: ObjectParams = ObjectParams()) -> int:
+                     window: tuple[int, int, int, int], params: ObjectParams = ObjectParams(),
+                     fb_px_m: float | None = None) -> int:
     """Grow one object's mask into ``labels`` (in place) and return its pixel count.
 
     depth_m: (H, W) float32 metres, NaN = invalid.  blocked: (H, W) bool (e.g. ground-like).
     labels: (H, W) uint16, 0 = free; pixels already labelled are not taken.
     seeds_px: (K, 2) float px (x, y), the object's moving points.  label: 1..65535.
+    The depths taken span ± ``mask_depth_range_m`` around ``object_depth_m``, and at least the
+    object's depth range (``depth_range_m``; fb_px_m = f·B, px·m, None = no stereo noise).
     """
-    tol = max(depth_tolerance_m(object_depth_m, params), params.mask_depth_range_m)
+    lo, hi = depth_range_m(object_depth_m, params, fb_px_m)
+    lo = min(lo, object_depth_m - params.mask_depth_range_m)
+    hi = max(hi, object_depth_m + params.mask_depth_range_m)
     s = np.rint(np.asarray(seeds_px, np.float64).reshape(-1, 2)).astype(np.int64)
     seeds_yx = np.ascontiguousarray(s[:, ::-1])
     x0, y0, x1, y1 = window
     return int(grow_region(np.ascontiguousarray(depth_m, dtype=np.float32),
                            np.ascontiguousarray(blocked, dtype=np.bool_), labels, seeds_yx,
-                           np.uint16(label), float(object_depth_m - tol), float(object_depth_m + tol),
+                           np.uint16(label), float(lo), float(hi),
                            float(params.mask_step_abs_m), float(params.mask_step_rel),
                            int(x0), int(y0), int(x1), int(y1)))
 

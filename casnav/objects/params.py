@@ -25,7 +25,12 @@ class ObjectParams:
     min_depth_m: float = 0.3              # points nearer than this are ignored (stereo blind zone)
     max_depth_m: float = 60.0             # points farther than this are ignored
     object_depth_extent_m: float = 1.2    # half-extent in depth of one object around its mode, m
-    depth_tol_rel: float = 0.08           # plus this fraction of the depth (stereo error grows with Z)
+    point_disparity_sigma_px: float = 0.25  # 1-sigma disparity error of one tracked point's depth,
+                                          # px, at most (the depth map's sigma counts when smaller;
+                                          # BT-DP: 0.12-0.19 px at corners): σ_Z = Z² σ_d / (f B)
+    depth_sigmas: float = 2.0             # points within this many disparity sigmas of an object's
+                                          # depth extent belong to it (a far object's points spread
+                                          # over metres of depth)
 
     # --- box: physical size prior over f/Z ------------------------------------------------------
     prior_width_m: float = 1.6            # RANSAC window width, m: a car head-on; wider movers merge

@@ -76,7 +76,8 @@ class ObjectTracker:
         pts = np.asarray(motion.points_px, np.float64).reshape(-1, 2)[moving]
         z = point_depths(motion, depth)[moving]
         prob = np.asarray(motion.moving_prob, np.float64)[moving]
-        fits = find_objects(pts, z, self.rig.f_px, p, self.rng)
+        fits = find_objects(pts, z, self.rig.f_px, p, self.rng, baseline_m=self.rig.baseline_m,
+                            sigma_disparity_px=self._point_disparity_sigma(depth, pts))
         if not fits:
             return [], labels
         fit_windows = [object_window(pts[f.point_idx], f.depth_m, self.rig.f_px, (w, h), p) for f in fits]
@@ -129,6 +130,21 @@ class ObjectTracker:
             dets.append(Detection(box, zobj, self.tracker.backproject(u, v, zobj), sigma_z,
                                   float(np.clip(np.mean(prob[idx]), 0.0, 1.0))))
         return dets, labels
+
+    def _point_disparity_sigma(self, depth: DepthMap, pts: np.ndarray) -> float:
+        """Disparity 1-sigma (px) of the moving points' depths: the depth map's own sigma at them
+        (median), at most ``point_disparity_sigma_px`` (a tracked corner's disparity is better
+        than a map-wide sigma says)."""
+        cap = self.params.point_disparity_sigma_px
+        if depth.sigma_depth_m is None or len(pts) == 0:
+            return cap
+        h, w = depth.depth_m.shape
+        xi = np.clip(np.rint(pts[:, 0]).astype(np.int64), 0, w - 1)
+        yi = np.clip(np.rint(pts[:, 1]).astype(np.int64), 0, h - 1)
+        with np.errstate(invalid="ignore"):
+            sd = depth.sigma_depth_m[yi, xi] * depth.disparity_px[yi, xi] ** 2 / (self.rig.f_px * self.rig.baseline_m)
+        sd = sd[np.isfinite(sd) & (sd > 0)]
+        return float(min(cap, np.median(sd))) if sd.size else cap
 
     def _recently_moving(self, motion: MotionEstimate) -> np.ndarray:
         """(N,) bool: points flagged moving now or in the last ``moving_memory_frames`` frames

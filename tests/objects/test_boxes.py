@@ -57,3 +57,32 @@ def test_scattered_points_make_no_object(rng):
     pts = rng.uniform(0, 320, (8, 2))
     z = rng.uniform(2, 30, 8)
     assert find_objects(pts, z, 300.0, ObjectParams(), rng) == []
+
+
+def test_far_object_points_grouped_in_disparity_space(rng):
+    # a car at 12 m (f 220 px, B 0.075 m: disparity 1.38 px) whose points' disparities carry the
+    # matcher's 0.2 px noise: their depths scatter over 10-15 m, beyond the car's physical extent
+    f, b = 220.0, 0.075
+    d = f * b / 12.0 + rng.normal(0.0, 0.2, 12)
+    pts = np.column_stack([rng.uniform(100, 125, 12), rng.uniform(100, 120, 12)])
+    z = f * b / d
+    assert np.ptp(z) > 2 * ObjectParams().object_depth_extent_m
+    fits = find_objects(pts, z, f, ObjectParams(), rng, baseline_m=b, sigma_disparity_px=0.2)
+    assert len(fits) == 1 and len(fits[0].point_idx) == 12
+    assert abs(fits[0].depth_m - 12.0) < 1.5
+    # physical extent only: points are lost
+    loose = find_objects(pts, z, f, ObjectParams(), rng)
+    assert sum(len(fi.point_idx) for fi in loose) < 12
+
+
+def test_depth_range_grows_with_depth_in_metres():
+    from casnav.objects.boxes import depth_range_m
+
+    p = ObjectParams()
+    fb = 220.0 * 0.075
+    for z in (3.0, 8.0, 15.0):
+        lo, hi = depth_range_m(z, p, fb, 0.2)
+        # the range's ends are depth_sigmas disparity sigmas beyond the physical extent
+        assert abs(fb / lo - fb / (z - p.object_depth_extent_m) - p.depth_sigmas * 0.2) < 1e-9
+        assert abs(fb / (z + p.object_depth_extent_m) - fb / hi - p.depth_sigmas * 0.2) < 1e-9
+    assert depth_range_m(3.0, p) == (3.0 - p.object_depth_extent_m, 3.0 + p.object_depth_extent_m)
