@@ -176,11 +176,20 @@ def box_gap_px(a, b) -> float:
     return float(max(gx, gy))
 
 
+def fits_largest_object(box, depth_m: float, f_px: float, params: ObjectParams = ObjectParams()) -> bool:
+    """Whether a box (x0, y0, x1, y1) px at ``depth_m`` is no larger than the largest object
+    (``max_width_m`` x ``max_height_m``): two boxes whose union is larger are not one object (a
+    person and false points on the ground at his feet)."""
+    s = f_px / max(depth_m, 1e-3)
+    return box[2] - box[0] <= params.max_width_m * s and box[3] - box[1] <= params.max_height_m * s
+
+
 def merge_fits(fits: list[BoxFit], points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
                params: ObjectParams = ObjectParams(), fb_px_m: float | None = None,
                sigma_disparity_px: float | None = None) -> list[BoxFit]:
     """Merge boxes of one object: the farther depth within the nearer one's depth range
-    (``depth_range_m``) and a metric gap below ``merge_gap_m`` at that depth.
+    (``depth_range_m``), a metric gap below ``merge_gap_m`` at that depth and a union no larger
+    than the largest object (``fits_largest_object``).
     points_px/depth_m: the arrays the fits index into."""
     fits = list(fits)
     merged = True
@@ -198,7 +207,10 @@ def merge_fits(fits: list[BoxFit], points_px: np.ndarray, depth_m: np.ndarray, f
                 idx = np.concatenate([a.point_idx, b.point_idx])
                 box = (min(a.box[0], b.box[0]), min(a.box[1], b.box[1]),
                        max(a.box[2], b.box[2]), max(a.box[3], b.box[3]))
-                fits[i] = BoxFit(box, float(np.median(depth_m[idx])), idx)
+                z = float(np.median(depth_m[idx]))
+                if not fits_largest_object(box, z, f_px, params):
+                    continue
+                fits[i] = BoxFit(box, z, idx)
                 del fits[j]
                 merged = True
                 break

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from casnav.objects.boxes import BoxFit, box_gap_px, find_objects
+from casnav.objects.boxes import BoxFit, box_gap_px, find_objects, fits_largest_object
 from casnav.objects.mask import grow_object_mask, ground_like, mask_box, object_window
 from casnav.objects.params import ObjectParams
 from casnav.objects.ranking import rank_objects
@@ -171,7 +171,7 @@ class ObjectTracker:
         """Index of an earlier group this fit continues, or None: its seeds' box lies within
         ``merge_gap_m`` (metric, at the nearer depth) of the group's mask box and its depth within
         ``mask_depth_range_m`` of the group's (the far side of an oblique car, which the mode-depth
-        split separates from its near side)."""
+        split separates from its near side), and both together no larger than the largest object."""
         p = self.params
         sb = (seeds[:, 0].min(), seeds[:, 1].min(), seeds[:, 0].max() + 1, seeds[:, 1].max() + 1)
         best, best_gap = None, np.inf
@@ -180,6 +180,9 @@ class ObjectTracker:
             if abs(depth_m - zg) > p.mask_depth_range_m:
                 continue
             gap = box_gap_px(sb, gb)
+            union = (min(sb[0], gb[0]), min(sb[1], gb[1]), max(sb[2], gb[2]), max(sb[3], gb[3]))
+            if not fits_largest_object(union, min(zg, depth_m), self.rig.f_px, p):
+                continue
             if gap <= p.merge_gap_m * self.rig.f_px / min(zg, depth_m) and gap < best_gap:
                 best, best_gap = k, gap
         return best

@@ -86,3 +86,19 @@ def test_depth_range_grows_with_depth_in_metres():
         assert abs(fb / lo - fb / (z - p.object_depth_extent_m) - p.depth_sigmas * 0.2) < 1e-9
         assert abs(fb / (z + p.object_depth_extent_m) - fb / hi - p.depth_sigmas * 0.2) < 1e-9
     assert depth_range_m(3.0, p) == (3.0 - p.object_depth_extent_m, 3.0 + p.object_depth_extent_m)
+
+
+def test_person_and_false_ground_points_are_not_merged(rng):
+    # a person at 3.5 m (f 220 px: 0.5 x 1.8 m = 31 x 113 px) and three falsely flagged ground
+    # points nearer, below and to the left (frame 42 of a sim two_objects clip): their boxes
+    # touch, but together they would be larger than any object
+    f = 220.0
+    person = np.column_stack([rng.uniform(235, 270, 16), rng.uniform(70, 180, 16)])
+    ground = np.array([[55.0, 226.0], [49.0, 231.0], [143.0, 200.0]])
+    pts = np.vstack([person, ground])
+    z = np.concatenate([rng.normal(3.5, 0.2, 16), [2.2, 2.4, 2.9]])
+    fits = find_objects(pts, z, f, ObjectParams(), rng, baseline_m=0.075, sigma_disparity_px=0.25)
+    main = max(fits, key=lambda fi: len(fi.point_idx))
+    assert set(main.point_idx.tolist()) == set(range(16))
+    p = ObjectParams()
+    assert main.box[3] - main.box[1] <= p.max_height_m * f / main.depth_m
