@@ -101,12 +101,27 @@ def grow_object_mask(depth_m: np.ndarray, blocked: np.ndarray, labels: np.ndarra
                            int(x0), int(y0), int(x1), int(y1)))
 
 
-def mask_box(labels: np.ndarray, label: int, window: tuple[int, int, int, int]) -> tuple[int, int, int, int] | None:
-    """Bounding box (x0, y0, x1, y1) int px, x1/y1 exclusive, of ``label`` inside ``window``."""
+def _typical_count(counts: np.ndarray) -> float:
+    """Pixel-weighted median of per-column (per-row) pixel counts: the count of the column (row)
+    in which a typical pixel of the mask lies."""
+    c = np.sort(counts[counts > 0]).astype(np.float64)
+    cum = np.cumsum(c)
+    return float(c[np.searchsorted(cum, cum[-1] / 2)])
+
+
+def mask_box(labels: np.ndarray, label: int, window: tuple[int, int, int, int],
+             min_profile_frac: float = 0.0) -> tuple[int, int, int, int] | None:
+    """Bounding box (x0, y0, x1, y1) int px, x1/y1 exclusive, of ``label`` inside ``window``:
+    of the columns (rows) holding more than ``min_profile_frac`` of the pixels of a typical
+    column (row) of the label (``_typical_count``). 0 = every pixel counts; > 0 = a thin leak,
+    a few pixels high along the ground at a person's feet or along a smoothed stereo edge, does
+    not stretch the box, while a head narrower than the shoulders stays in it."""
     x0, y0, x1, y1 = window
     sub = labels[y0:y1, x0:x1] == label
-    rows = np.flatnonzero(sub.any(axis=1))
-    if rows.size == 0:
+    col_n = sub.sum(axis=0)
+    if col_n.max(initial=0) == 0:
         return None
-    cols = np.flatnonzero(sub.any(axis=0))
+    row_n = sub.sum(axis=1)
+    cols = np.flatnonzero(col_n > min_profile_frac * _typical_count(col_n))
+    rows = np.flatnonzero(row_n > min_profile_frac * _typical_count(row_n))
     return (x0 + int(cols[0]), y0 + int(rows[0]), x0 + int(cols[-1]) + 1, y0 + int(rows[-1]) + 1)

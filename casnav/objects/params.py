@@ -51,6 +51,9 @@ class ObjectParams:
     mask_step_abs_m: float = 0.15         # max depth step between 4-neighbours inside one object, m
     mask_step_rel: float = 0.03           # plus this fraction of depth (disparity quantisation)
     mask_min_px: int = 30                 # a mask smaller than this is not used to size the box
+    mask_profile_frac: float = 0.25       # the box spans the mask's columns (rows) holding more than
+                                          # this fraction of a typical column's (row's) pixels: thin
+                                          # leaks (ground at the feet, stereo edges) do not widen it
     ground_rejection: bool = True         # do not grow into pixels that look like the ground plane
     camera_height_m: float = 1.6          # camera above the ground (head-mounted), m
     ground_gradient_frac: float = 0.5     # ground-like if d(disparity)/dy >= frac * B / camera height

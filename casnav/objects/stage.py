@@ -116,7 +116,7 @@ class ObjectTracker:
             if p.mask_enabled:
                 sel = labels[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]] == k + 1
                 if int(sel.sum()) >= p.mask_min_px:
-                    mb = mask_box(labels, k + 1, windows[k])
+                    mb = mask_box(labels, k + 1, windows[k], p.mask_profile_frac)
                     box = (min(mb[0], pbox[0]), min(mb[1], pbox[1]), max(mb[2], pbox[2]), max(mb[3], pbox[3]))
                     dwin = depth.depth_m[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]]
                     zobj = float(np.median(dwin[sel]))
