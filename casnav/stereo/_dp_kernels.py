@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit
 
 LANES = 16  # scanlines per block (innermost axis: one AVX-512 float32 vector)
+VECTOR = 16  # float32 elements of one AVX-512 vector
 SUBBAND_BLOCKS = 4  # blocks whose costs are computed together (long SIMD loops over rows)
 INF = np.float32(1e9)  # "impossible" cost; never reached by real sums (< 2^24)
 
@@ -39,20 +40,37 @@ SOLVER_PATH = 1  # forward pass + backtracking of one optimal sequence (BT's own
 
 
 @njit(nogil=True, cache=True)
-def bt_envelope(img2, out_min, out_max):
-    """Half-pixel envelope along rows (axis 1) of a doubled image.
+def envelope_rows(img, scale, radius, v, lo, hi):
+    """One channel of the kernel images, row-major and edge-padded (the caller transposes it).
 
-    img2: (H, W) float32, 2·intensity. out_min/out_max: (H, W) float32, min/max of 2·I(x) and
-    its linearly interpolated half-pixel neighbours 2·I(x ± ½) (borders replicate).
+    img: (H, W) uint8. scale: float32, 2·weight (doubled intensities: half-pixel interpolation
+    stays exact). v, lo, hi: (Hq, W) float32 out, Hq ≥ H + 2·radius: row j is image row
+    y = clamp(j − radius, 0, H − 1) (rows outside the image replicate); v = scale·img,
+    lo/hi = min/max of v and its linearly interpolated half-pixel neighbours along the row
+    (x ± ½, borders replicate): Birchfield–Tomasi's envelope.
     """
-    h, w = img2.shape
-    for y in range(h):
+    h, w = img.shape
+    hq = v.shape[0]
+    half = np.float32(0.5)
+    for j in range(hq):
+        row = img[min(max(j - radius, 0), h - 1)]
+        vr = v[j]
+        lr = lo[j]
+        hr = hi[j]
         for x in range(w):
-            c = img2[y, x]
-            a = (c + img2[y, max(x - 1, 0)]) * np.float32(0.5)
-            b = (c + img2[y, min(x + 1, w - 1)]) * np.float32(0.5)
-            out_min[y, x] = min(c, min(a, b))
-            out_max[y, x] = max(c, max(a, b))
+            vr[x] = np.float32(row[x]) * scale
+        for x in range(1, w - 1):
+            c = vr[x]
+            a = (c + vr[x - 1]) * half
+            b = (c + vr[x + 1]) * half
+            lr[x] = min(c, min(a, b))
+            hr[x] = max(c, max(a, b))
+        for x in (0, w - 1):
+            c = vr[x]
+            a = (c + vr[max(x - 1, 0)]) * half
+            b = (c + vr[min(x + 1, w - 1)]) * half
+            lr[x] = min(c, min(a, b))
+            hr[x] = max(c, max(a, b))
 
 
 @njit(nogil=True, cache=True, fastmath=True)
@@ -63,7 +81,7 @@ def _column_rows(l2, lmin, lmax, r2, rmin, rmax, xc, j0, nrows, d0, nd, radius, 
     right column max(xc − δ, 0). raw: (nrows + 2r rounded up to LANES,) scratch (the images must
     have those rows); out: (nd, nrows) float32.
     Long contiguous loops over rows (SIMD-friendly)."""
-    nj = -(-(nrows + 2 * radius) // LANES) * LANES  # whole vectors (the images have the spare rows)
+    nj = -(-(nrows + 2 * radius) // VECTOR) * VECTOR  # whole vectors (the images have the spare rows)
     nc = l2.shape[0]
     for d in range(nd):
         xr = max(xc - d0 - d, 0)
@@ -90,11 +108,15 @@ def _column_rows(l2, lmin, lmax, r2, rmin, rmax, xc, j0, nrows, d0, nd, radius, 
                 b = ra[j]
                 raw[j] = max(min(max(a - rmxa[j], rmna[j] - a), max(b - lmxa[j], lmna[j] - b)), np.float32(0))
         o = out[d]
-        for i in range(nrows):
-            o[i] = raw[i]
-        for k in range(1, 2 * radius + 1):
+        if radius == 2:  # the default window: one pass
             for i in range(nrows):
-                o[i] += raw[i + k]
+                o[i] = raw[i] + raw[i + 1] + raw[i + 2] + raw[i + 3] + raw[i + 4]
+        else:
+            for i in range(nrows):
+                o[i] = raw[i]
+            for k in range(1, 2 * radius + 1):
+                for i in range(nrows):
+                    o[i] += raw[i + k]
 
 
 @njit(nogil=True, cache=True, fastmath=True)
@@ -145,6 +167,62 @@ def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, kapp
 
 
 @njit(nogil=True, cache=True, fastmath=True)
+def _suffix_min(prev, suff, s):
+    """suff[δ] = min over δ' > δ of prev[δ'] (right occlusion); s = min over all δ of prev.
+    prev, suff: (nd+2, LANES) float32 (rows 1..nd); s: (LANES,) out."""
+    nd = prev.shape[0] - 2
+    nl = prev.shape[1]
+    for l in range(nl):
+        suff[nd, l] = INF
+    for d in range(nd - 1, 0, -1):
+        a = suff[d + 1]
+        b = prev[d + 1]
+        o = suff[d]
+        for l in range(nl):
+            o[l] = min(a[l], b[l])
+    a = suff[1]
+    b = prev[1]
+    for l in range(nl):
+        s[l] = min(a[l], b[l])
+
+
+@njit(nogil=True, cache=True, fastmath=True)
+def _diag_min(pp, diag_a, diag_b):
+    """diag_b[δ] = min(pp[δ − 1], diag_a[δ − 1]) for δ = 2..nd: the running minimum along
+    disparity diagonals (left occlusion). pp, diag_a, diag_b: (nd+2, LANES) float32."""
+    nd = pp.shape[0] - 2
+    nl = pp.shape[1]
+    for d in range(2, nd + 1):
+        a = pp[d - 1]
+        b = diag_a[d - 1]
+        o = diag_b[d]
+        for l in range(nl):
+            o[l] = min(a[l], b[l])
+
+
+@njit(nogil=True, cache=True, fastmath=True)
+def _forward_column(prev, suff, diag, c, p, ks, st, cur):
+    """cur[δ] = c[δ] + the cheapest way into (x, δ): from (x−1, δ), a slant step, an occlusion
+    (suff, diag + the jump penalty p) or a start (st). All (nd+2, LANES) float32, p (LANES,)."""
+    nd = prev.shape[0] - 2
+    nl = prev.shape[1]
+    for d in range(1, nd + 1):
+        pm = prev[d - 1]
+        p0 = prev[d]
+        pq = prev[d + 1]
+        sf = suff[d]
+        dg = diag[d]
+        cd = c[d]
+        o = cur[d]
+        for l in range(nl):
+            best = min(min(p0[l], min(pm[l], pq[l]) + ks), min(min(sf[l], dg[l]) + p[l], st))
+            o[l] = min(best + cd[l], INF)
+    for l in range(nl):
+        cur[0, l] = INF
+        cur[nd + 1, l] = INF
+
+
+@njit(nogil=True, cache=True, fastmath=True)
 def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
     """phi[x, 1 + δ, l] = best cost of a sequence of scanline l whose last match is (x, δ);
     estar[l] = the optimum E* of scanline l (a sequence ending at x < W − 1 pays st once more);
@@ -152,7 +230,8 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
 
     cost, phi: (W, nd+2, LANES) float32. jump: (W, LANES) float32 penalty of a jump landing on x.
     ks: slant cost (INF = off); st: cost of skipping pixels before the first match.
-    Scratch: suff, diag_a, diag_b (nd+2, LANES); s (LANES,).
+    Scratch: suff, diag_a, diag_b (nd+2, LANES); s (LANES,). Each step is its own small loop
+    nest over whole lane vectors (LLVM vectorises those; fused, it did not).
     """
     w, n2, nl = cost.shape
     nd = n2 - 2
@@ -160,7 +239,6 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
         for l in range(nl):
             diag_a[d, l] = INF
             diag_b[d, l] = INF
-            suff[d, l] = INF
     for d in range(n2):
         for l in range(nl):
             phi[0, d, l] = min(cost[0, d, l], INF)
@@ -168,35 +246,16 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
         estar[l] = INF
         endx[l] = 0
     for x in range(1, w):
-        prev = phi[x - 1]
-        for l in range(nl):
-            s[l] = INF
-        for d in range(nd, 0, -1):  # right occlusion: min over δ' > δ of the previous column
-            for l in range(nl):
-                suff[d, l] = s[l]
-                s[l] = min(s[l], prev[d, l])
+        _suffix_min(phi[x - 1], suff, s)
         for l in range(nl):  # s = min_δ phi[x-1]: a sequence may end there (and pay st)
             e = s[l] + st
             if e < estar[l]:
                 estar[l] = e
                 endx[l] = x - 1
         if x > 1:  # left occlusion: diag[δ] = min_{k≥1} phi[x-1-k, δ-k]
-            pp = phi[x - 2]
-            for d in range(2, nd + 1):
-                for l in range(nl):
-                    diag_b[d, l] = min(pp[d - 1, l], diag_a[d - 1, l])
+            _diag_min(phi[x - 2], diag_a, diag_b)
             diag_a, diag_b = diag_b, diag_a
-        cur = phi[x]
-        c = cost[x]
-        p = jump[x]
-        for d in range(1, nd + 1):
-            for l in range(nl):
-                best = min(min(prev[d, l], min(prev[d - 1, l], prev[d + 1, l]) + ks),
-                           min(min(suff[d, l], diag_a[d, l]) + p[l], st))
-                cur[d, l] = min(best + c[d, l], INF)
-        for l in range(nl):
-            cur[0, l] = INF
-            cur[nd + 1, l] = INF
+        _forward_column(phi[x - 1], suff, diag_a, cost[x], jump[x], ks, st, phi[x])
     for d in range(1, nd + 1):  # sequences ending at the last pixel skip nothing
         for l in range(nl):
             if phi[w - 1, d, l] < estar[l]:

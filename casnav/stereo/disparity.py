@@ -130,21 +130,18 @@ def prefilter(gray: np.ndarray, params: DepthParams) -> list[tuple[np.ndarray, f
 def _prepare(gray: np.ndarray, params: DepthParams, hp: int, out=None):
     """Kernel images: transposed doubled weighted channels and their BT envelopes,
     (C, W, hp + 2r + LANES) float32 each, row y at index y + r, edge-padded. out: None or three
-    such arrays to fill (reused buffers)."""
+    such arrays to fill (reused buffers). Built row-major by ``K.envelope_rows`` and transposed
+    by OpenCV (a strided numpy transpose cost a third of the DP)."""
     r = int(params.window_radius_px)
-    h = gray.shape[0]
-    pad = ((r, hp - h + r + K.LANES), (0, 0))  # LANES spare rows: the kernel reads whole vectors
     chans = prefilter(gray, params)
-    shape = (len(chans), gray.shape[1], hp + 2 * r + K.LANES)
+    shape = (len(chans), gray.shape[1], hp + 2 * r + K.LANES)  # LANES spare rows: whole vectors
     if out is None or any(o.shape != shape for o in out):
         out = [np.empty(shape, np.float32) for _ in range(3)]
+    rows = np.empty((3, shape[2], shape[1]), np.float32)
     for c, (img, weight) in enumerate(chans):
-        img2 = img.astype(np.float32) * np.float32(HALF_GRAY * weight)
-        lo = np.empty_like(img2)
-        hi = np.empty_like(img2)
-        K.bt_envelope(img2, lo, hi)
-        for o, a in zip(out, (img2, lo, hi)):
-            o[c] = np.pad(a, pad, mode="edge").T
+        K.envelope_rows(np.ascontiguousarray(img), np.float32(HALF_GRAY * weight), r, *rows)
+        for o, a in zip(out, rows):
+            cv2.transpose(a, dst=o[c])
     return out
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from casnav.stereo._post_kernels import fill_rows
+from casnav.stereo._post_kernels import fill_rows, median5_columns
 
 
 def vertical_median(disp_px: np.ndarray, size: int) -> np.ndarray:
@@ -21,6 +21,11 @@ def vertical_median(disp_px: np.ndarray, size: int) -> np.ndarray:
         return disp_px.copy()
     if size % 2 == 0:
         raise ValueError(f"median size must be odd, got {size}")
+    if size == 5:  # the default: one pass (numba)
+        d = np.ascontiguousarray(disp_px, np.float32)
+        out = np.empty_like(d)
+        median5_columns(d, out)
+        return out
     r = size // 2
     pad = np.pad(disp_px, ((r, r), (0, 0)), mode="edge")
     h = disp_px.shape[0]
@@ -28,10 +33,6 @@ def vertical_median(disp_px: np.ndarray, size: int) -> np.ndarray:
     stack = np.where(np.isnan(stack), disp_px[None], stack)
     if size == 3:
         out = _med3(*stack)
-    elif size == 5:  # exact median of five by min/max: med3(e, max of pair minima, min of pair maxima)
-        a, b, c, d, e = stack
-        out = _med3(e, np.maximum(np.minimum(a, b), np.minimum(c, d)),
-                    np.minimum(np.maximum(a, b), np.maximum(c, d)))
     else:
         out = np.median(stack, axis=0)
     return out.astype(np.float32)
