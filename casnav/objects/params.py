@@ -80,7 +80,6 @@ class ObjectParams:
                                           # speed + static_sigmas * sigma_speed < static_speed_mps
     static_sigmas: float = 0.0            # margin of that test in sigmas (0 = the point estimate;
                                           # > 0 reports uncertain slow objects too)
-    ego_speed_smoothing: float = 0.3      # EMA weight of the newest camera velocity sample
 
     # --- approaching / ranking -------------------------------------------------------------------
     approach_speed_mps: float = 0.3       # closing speed above which an object is "approaching"

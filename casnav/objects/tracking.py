@@ -7,9 +7,11 @@ ground, expressed in the current camera frame:
 
     x_pred = R (x + v dt) + t,    v_pred = R v.
 
-The camera's own velocity in the current frame is -t / dt (its previous centre was at t); the
-range rate of an object is  x̂ · (v - v_cam),  it is approaching when the range rate is below
-``-approach_speed_mps``, and its time to contact is range / closing speed.
+The range rate of an object relative to the wearer comes from a second, 1-D constant-velocity filter
+of the measured range |X| alone (its noise the depth error along the line of sight), so neither
+the camera's velocity estimate nor the ground velocity adds its noise to it. The object is
+approaching when the range rate is below ``-approach_speed_mps``, and its time to contact is
+range / closing speed.
 
 Association is greedy on box IoU between the predicted and the detected boxes, gated on IoU, on
 the depth ratio and on the Mahalanobis distance of the measured centre from the predicted one (so
@@ -65,6 +67,8 @@ class Track:
     confirmed: bool = False
     score: float = 0.0
     det_index: int | None = None  # index of this frame's detection, None when coasting
+    range_x: np.ndarray | None = None  # (2,) [range m, range rate m/s] relative to the wearer
+    range_P: np.ndarray | None = None  # (2, 2) its covariance
 
 
 def box_iou(a, b) -> float:
@@ -101,7 +105,6 @@ class MultiObjectTracker:
         self.tracks: list[Track] = []
         self._next_id = 1
         self._last_t: float | None = None
-        self.camera_velocity_mps = np.zeros(3)
 
     # ---------------------------------------------------------------- geometry
     def project(self, X: np.ndarray) -> tuple[float, float]:
@@ -136,6 +139,11 @@ class MultiObjectTracker:
         Q[:3, 3:] = Q[3:, :3] = np.eye(3) * q * dt ** 3 / 2
         Q[3:, 3:] = np.eye(3) * q * dt ** 2
         tr.P = F @ tr.P @ F.T + Q
+        if tr.range_x is not None:
+            Fr = np.array([[1.0, dt], [0.0, 1.0]])
+            Qr = q * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+            tr.range_x = Fr @ tr.range_x
+            tr.range_P = Fr @ tr.range_P @ Fr.T + Qr
         # the box follows the projected centre and scales with 1/Z
         new_z = max(float(tr.x[2]), 1e-3)
         u, v = self.project(tr.x[:3])
@@ -161,6 +169,11 @@ class MultiObjectTracker:
         K = tr.P @ H.T @ np.linalg.inv(S)
         tr.x = tr.x + K @ (det.position_m - H @ tr.x)
         tr.P = (np.eye(6) - K @ H) @ tr.P
+        r, sr = self.measured_range(det)
+        S_r = tr.range_P[0, 0] + sr ** 2
+        K_r = tr.range_P[:, 0] / S_r
+        tr.range_x = tr.range_x + K_r * (r - tr.range_x[0])
+        tr.range_P = tr.range_P - np.outer(K_r, tr.range_P[0, :])
         a = self.params.box_smoothing
         tr.box = a * np.asarray(det.box, np.float64) + (1 - a) * tr.box
         tr.hits += 1
@@ -172,9 +185,11 @@ class MultiObjectTracker:
     def _new_track(self, det: Detection) -> Track:
         sig = self.measurement_sigma(det.position_m, det.sigma_depth_m)
         P = np.diag(np.concatenate([sig ** 2, np.full(3, self.params.init_speed_sigma_mps ** 2)]))
+        r, sr = self.measured_range(det)
         tr = Track(self._next_id, np.concatenate([det.position_m, np.zeros(3)]), P,
                    np.asarray(det.box, np.float64), score=det.score,
-                   confirmed=self.params.min_hits <= 1)
+                   confirmed=self.params.min_hits <= 1, range_x=np.array([r, 0.0]),
+                   range_P=np.diag([sr ** 2, self.params.init_speed_sigma_mps ** 2]))
         self._next_id = self._next_id % MAX_ID + 1
         return tr
 
@@ -188,10 +203,6 @@ class MultiObjectTracker:
         self._last_t = float(t_s)
         R = np.eye(3) if ego_R is None else np.asarray(ego_R, np.float64)
         t = np.zeros(3) if ego_t_m is None else np.asarray(ego_t_m, np.float64).reshape(3)
-        if dt > 0:
-            v_cam = -t / dt
-            self.camera_velocity_mps = (p.ego_speed_smoothing * v_cam
-                                        + (1 - p.ego_speed_smoothing) * (R @ self.camera_velocity_mps))
         for tr in self.tracks:
             self._predict(tr, R, t, dt)
             tr.det_index = None
@@ -272,13 +283,18 @@ class MultiObjectTracker:
             sigma = math.sqrt(max(float(np.trace(Pv)) / 3, 0.0))
         return speed + self.params.static_sigmas * sigma < self.params.static_speed_mps
 
+    @staticmethod
+    def measured_range(det: Detection) -> tuple[float, float]:
+        """(range m, 1-sigma m) of a detection's centre: the depth error along the line of sight."""
+        r = float(np.linalg.norm(det.position_m))
+        z = max(float(det.position_m[2]), 1e-3)
+        return r, det.sigma_depth_m * r / z
+
     def range_rate_mps(self, tr: Track) -> float:
-        """d(range)/dt of the object relative to the wearer, m/s (negative = closing)."""
-        pos = tr.x[:3]
-        r = float(np.linalg.norm(pos))
-        if r <= 0:
-            return 0.0
-        return float(pos @ (tr.x[3:] - self.camera_velocity_mps)) / r
+        """d(range)/dt of the object relative to the wearer, m/s (negative = closing), from the
+        track's own range filter: the measured ranges alone, so neither the camera's velocity
+        estimate nor the object's ground velocity adds its noise."""
+        return float(tr.range_x[1])
 
     def approach(self, tr: Track) -> tuple[bool, float | None]:
         """(approaching, time to contact s or None)."""
