@@ -1,8 +1,12 @@
 """The live pipeline: capture thread → processing → output threads, with latency always metered.
 
-    source ─► [capture] ─LatestQueue(1)─► [process] ─┬─► [sound]  mapper.update → audio.submit ─► [haptics]
-                 │                                    ├─► [detections] detections.jsonl
-                 └─► Recorder (own thread)            └─► [preview]  annotated video
+    source ─► [capture] ─LatestQueue(1)─► [depth] ─LatestQueue(1)─► [process] ─┬─► [sound] ─► [haptics]
+                 │                                                              ├─► [detections]
+                 └─► Recorder (own thread)                                      └─► [preview]
+
+[depth] runs ``processor.depth_stage`` and [process] ``processor.motion_stage`` (KLT, motion,
+objects), so the depth of frame n + 1 is computed while frame n finishes (``LiveParams.pipelined``;
+without it, or for a processor without the two stages, [process] runs ``processor.process``).
 
 Every queue is a bounded :class:`LatestQueue` that keeps the newest item and counts drops, so when
 processing is slower than the camera, frames are dropped (and counted) instead of piling up, and
@@ -81,12 +85,14 @@ class LiveStats:
 
 
 class _Captured:
-    """A frame crossing from the capture thread, with its capture instant on the monotonic clock."""
+    """A frame crossing from the capture thread, with its capture instant on the monotonic clock
+    (and, past the depth thread, its depth map and the ms it took)."""
 
-    __slots__ = ("frame", "t_capture")
+    __slots__ = ("frame", "t_capture", "depth", "depth_ms")
 
     def __init__(self, frame: StereoFrame, t_capture: float) -> None:
         self.frame, self.t_capture = frame, t_capture
+        self.depth, self.depth_ms = None, 0.0
 
 
 class LivePipeline:
@@ -111,6 +117,8 @@ class LivePipeline:
         self.stop_event = threading.Event()
         self.done = threading.Event()         # processing finished (end of stream, stop or fatal)
         self.capture_q = LatestQueue(params.capture_queue_size, "capture")
+        self.pipelined = bool(params.pipelined) and hasattr(processor, "depth_stage")
+        self.stage_q = LatestQueue(params.stage_queue_size, "stage")
         self._out_qs: dict[str, LatestQueue] = {}
         self.sound_ms = LatencyMeter(params.latency_window, "capture->sound")
         self.detect_ms = LatencyMeter(params.latency_window, "capture->detection")
@@ -146,6 +154,8 @@ class LivePipeline:
             self._out_qs[name] = LatestQueue(size, name)
             self._spawn(name, fn)
         self._spawn("process", self._process_loop)
+        if self.pipelined:
+            self._spawn("depth", self._depth_loop)
         self._spawn("capture", self._capture_loop)
         return self
 
@@ -174,6 +184,7 @@ class LivePipeline:
         except Exception:  # closing a lost device may fail; it is being abandoned anyway
             log.debug("source close failed", exc_info=True)
         self.capture_q.close()
+        self.stage_q.close()
         for t in self._threads:
             t.join(timeout=max(0.0, deadline - self.clock() - 0.1))
         for q in self._out_qs.values():
@@ -216,7 +227,7 @@ class LivePipeline:
     def summary(self) -> LiveStats:
         s = self.stats
         s.seconds = self.clock() - self._t0
-        s.dropped = self.capture_q.dropped
+        s.dropped = self._dropped()
         s.detect_latency_ms = self.detect_ms.summary()
         s.latency_ms = self.sound_ms.summary() if "sound" in self._out_qs else s.detect_latency_ms
         s.output_dropped = {k: q.dropped for k, q in self._out_qs.items()}
@@ -291,25 +302,64 @@ class LivePipeline:
                         raise DeviceError(f"{self.source.name}: camera still lost after {attempts} "
                                           "attempts; check the cable and restart") from None
 
-    def _process_loop(self) -> None:
+    def _dropped(self) -> int:
+        """Frames discarded unprocessed: at the capture queue and between the two stages."""
+        return self.capture_q.dropped + self.stage_q.dropped
+
+    def _next_captured(self):
+        """The next captured frame (None: stop or end of stream); notices a silent camera."""
         p = self.params
+        while True:
+            try:
+                item = self.capture_q.get(p.poll_interval_s)
+            except TimeoutError:
+                if self.stop_event.is_set():
+                    return None
+                if self.stats.frames_in and self.clock() - self._last_frame_t > p.frame_timeout_s:
+                    self._set_camera(False)  # (armed from the first frame: devices take time to start)
+                continue
+            except QueueClosed:
+                return None
+            return None if self.stop_event.is_set() else item
+
+    def _next_staged(self):
+        """The next frame with its depth from the depth thread (None: stop or end of stream)."""
+        while True:
+            try:
+                item = self.stage_q.get(self.params.poll_interval_s)
+            except TimeoutError:
+                if self.stop_event.is_set():
+                    return None
+                continue
+            except QueueClosed:
+                return None
+            return None if self.stop_event.is_set() else item
+
+    def _depth_loop(self) -> None:
+        try:
+            while (item := self._next_captured()) is not None:
+                try:
+                    item.depth, item.depth_ms = self.processor.depth_stage(item.frame)
+                except CasnavError as e:
+                    self.stats.processing_errors += 1
+                    log.error("frame %d not processed: %s", item.frame.index, e)
+                    continue
+                self.stage_q.put(item)
+        finally:
+            self.stage_q.close()
+
+    def _process_loop(self) -> None:
         try:
             while True:
-                try:
-                    item = self.capture_q.get(p.poll_interval_s)
-                except TimeoutError:
-                    if self.stop_event.is_set():
-                        return
-                    if self.stats.frames_in and self.clock() - self._last_frame_t > p.frame_timeout_s:
-                        self._set_camera(False)  # (armed from the first frame: devices take time to start)
-                    continue
-                except QueueClosed:
-                    return
-                if self.stop_event.is_set():
+                item = self._next_staged() if self.pipelined else self._next_captured()
+                if item is None:
                     return
                 frame = item.frame
                 try:
-                    result = self.processor.process(frame)
+                    if self.pipelined:
+                        result = self.processor.motion_stage(frame, item.depth, item.depth_ms)
+                    else:
+                        result = self.processor.process(frame)
                 except CasnavError as e:
                     self.stats.processing_errors += 1
                     log.error("frame %d not processed: %s", frame.index, e)
@@ -334,7 +384,7 @@ class LivePipeline:
     def _check_overload(self) -> None:
         p = self.params
         n = p.overload_window_frames
-        in1, d1 = self.stats.frames_in, self.capture_q.dropped
+        in1, d1 = self.stats.frames_in, self._dropped()
         w = self._window
         w.append((in1, d1))
         while len(w) > 2 and in1 - w[1][0] >= n:  # keep just over the last n captured frames

@@ -8,6 +8,10 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class LiveParams:
     capture_queue_size: int = 1        # frames waiting for processing (newest kept, older dropped)
+    # depth of the next frame runs (own thread) while KLT, motion and objects finish this one:
+    # throughput set by the slower of the two halves instead of their sum; same results
+    pipelined: bool = True
+    stage_queue_size: int = 1          # frames with depth waiting for the motion stage (newest kept)
     output_queue_size: int = 2         # results waiting per output thread (sound, haptics, preview)
     record_queue_size: int = 64        # frames waiting for the recorder thread (drops counted)
     frame_timeout_s: float = 1.0       # no frame for this long -> "camera lost" status

@@ -5,7 +5,8 @@
 
 Depth and KLT run concurrently: the disparity kernel runs on a worker thread while this thread
 tracks corners. Everything else is sequential and deterministic for a given seed, so a live run
-and a replay of the same frames produce the same detections.
+and a replay of the same frames produce the same detections. A pipelined caller (the live loop)
+runs ``depth_stage`` of the next frame while ``motion_stage`` finishes this one instead.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import cv2
 import numpy as np
 
 from casnav.rig import Rig
-from casnav.types import FrameResult, StereoFrame
+from casnav.types import DepthMap, FrameResult, StereoFrame
 
 
 def to_gray(image: np.ndarray) -> np.ndarray:
@@ -55,22 +56,47 @@ class FrameProcessor:
         self.frames_processed = 0
 
     def process(self, frame: StereoFrame) -> FrameResult:
-        """Process one rectified frame; returns detections ranked by urgency.
+        """Process one rectified frame; returns detections ranked by urgency. Depth runs in a
+        worker thread while this thread tracks the KLT points.
 
         ``latency_ms`` of the result is this call's wall time; the live loop replaces it with the
         capture-to-result latency.
         """
+        self._check_size(frame)
+        t0 = time.perf_counter()
+        depth_future = self._pool.submit(self._timed_depth, frame.left, frame.right)
+        klt_ms = self._track(frame)
+        depth, depth_ms = depth_future.result()
+        return self._finish(frame, depth, depth_ms, klt_ms, t0)
+
+    def depth_stage(self, frame: StereoFrame) -> tuple[DepthMap, float]:
+        """The first half of ``process``, for a pipelined caller: (depth map, its ms). It keeps
+        no per-stream state, so it may run for the next frame while another thread is in
+        ``motion_stage`` for this one."""
+        self._check_size(frame)
+        return self._timed_depth(frame.left, frame.right)
+
+    def motion_stage(self, frame: StereoFrame, depth: DepthMap, depth_ms: float) -> FrameResult:
+        """The second half: KLT tracking, motion and objects of ``frame`` given its depth (from
+        ``depth_stage``). Frames must come in order, as to ``process``; the result equals it."""
+        t0 = time.perf_counter()
+        klt_ms = self._track(frame)
+        return self._finish(frame, depth, depth_ms, klt_ms, t0)
+
+    def _check_size(self, frame: StereoFrame) -> None:
         if frame.size != tuple(self.rig.image_size):
             from casnav.errors import CasnavError
 
             raise CasnavError(f"frame {frame.index} is {frame.size[0]}x{frame.size[1]} but the "
                               f"calibration is for {self.rig.width}x{self.rig.height}")
-        t0 = time.perf_counter()
-        depth_future = self._pool.submit(self._timed_depth, frame.left, frame.right)
-        t_klt = time.perf_counter()
+
+    def _track(self, frame: StereoFrame) -> float:
+        t = time.perf_counter()
         self.motion.track(to_gray(frame.left), frame.t_s)
-        klt_ms = (time.perf_counter() - t_klt) * 1e3
-        depth, depth_ms = depth_future.result()
+        return (time.perf_counter() - t) * 1e3
+
+    def _finish(self, frame: StereoFrame, depth: DepthMap, depth_ms: float, klt_ms: float,
+                t0: float) -> FrameResult:
         t_motion = time.perf_counter()
         motion = self.motion.classify(depth)
         t_objects = time.perf_counter()

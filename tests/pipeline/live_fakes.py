@@ -102,3 +102,24 @@ class RecordingAudio:
     def status(self, event):
         with self.lock:
             self.events.append(str(event))
+
+
+class TwoStageSleepProcessor(SleepProcessor):
+    """Like SleepProcessor, split as FrameProcessor is: ``depth_stage`` then ``motion_stage``,
+    each taking its own time (sleeping); ``process`` takes their sum."""
+
+    def __init__(self, depth_s: float, motion_s: float):
+        super().__init__(depth_s + motion_s)
+        self.depth_s, self.motion_s = depth_s, motion_s
+
+    def depth_stage(self, frame: StereoFrame):
+        time.sleep(self.depth_s)
+        return ("depth of", frame.index), self.depth_s * 1e3
+
+    def motion_stage(self, frame: StereoFrame, depth, depth_ms: float) -> FrameResult:
+        assert depth == ("depth of", frame.index)
+        time.sleep(self.motion_s)
+        self.indices.append(frame.index)
+        objs = fake_objects(frame)
+        return FrameResult(frame.index, frame.t_s, objs, objs[0].id, self.cost_s * 1e3,
+                           {"depth": depth_ms, "motion": self.motion_s * 1e3})

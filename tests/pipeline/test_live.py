@@ -17,7 +17,7 @@ from casnav.pipeline.params import LiveParams
 from casnav.sources.faults import Corrupt, Disconnect, FaultySource, Stall
 from tests.processes import stop_process
 from tests.pipeline.live_fakes import (ListSource, RecordingAudio, SleepProcessor, TagMapper,
-                                       fake_objects, make_frames)
+                                       TwoStageSleepProcessor, fake_objects, make_frames)
 
 
 def test_every_frame_processed_in_order_when_fast_enough(tmp_path):
@@ -41,6 +41,25 @@ def test_every_frame_processed_in_order_when_fast_enough(tmp_path):
     assert lat["p95"] < 100.0
     assert stats.detect_latency_ms["p50"] <= lat["p50"] + 1e-6
     assert stats.events == []
+
+
+@pytest.mark.parametrize("pipelined", [True, False])
+def test_pipelined_stages_keep_up_where_their_sum_cannot(pipelined):
+    """Depth 30 ms and motion 30 ms per frame, frames every 40 ms: run one after the other (60 ms)
+    a third of the frames must be dropped; pipelined (depth of the next frame while this one
+    finishes: 30 ms per frame) none need be, and every frame keeps its own depth, in order."""
+    fps = 25.0
+    proc = TwoStageSleepProcessor(0.03, 0.03)
+    live = LivePipeline(ListSource(make_frames(50, fps), fps=fps), proc, LiveParams(pipelined=pipelined))
+    stats = live.run(seconds=10)
+    assert live.pipelined == pipelined
+    assert stats.frames_in == 50 and stats.frames_out + stats.dropped == 50
+    if pipelined:
+        assert stats.dropped <= 2, stats.to_json()
+        assert stats.latency_ms["p50"] < 2 * 60.0  # both stages plus at most one wait
+    else:
+        assert stats.dropped >= 10, stats.to_json()
+    assert proc.indices == sorted(proc.indices)
 
 
 def test_twice_too_fast_drops_are_counted_and_latency_bounded():
@@ -392,7 +411,8 @@ def test_real_stages_fed_twice_too_fast_drop_frames_and_keep_latency_bounded(sim
         stats = pipe.run(seconds=max(2.0, 40 * cost_s))
         proc.close()
     in_flight = stats.frames_in - stats.frames_out - stats.dropped
-    assert 0 <= in_flight <= 2
+    assert pipe.pipelined
+    assert 0 <= in_flight <= 4  # at most one per queue (capture, stage) and per stage thread
     assert stats.dropped >= 0.2 * stats.frames_in, stats.to_json()   # about half cannot be processed
     assert stats.latency_ms["count"] == stats.frames_out == len(results)
     # bounded: a frame waits at most for the frame being processed, then takes its own time
