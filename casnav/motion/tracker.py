@@ -34,7 +34,6 @@ stage, objects stage, ``casnav eval``): object F1 0.42 vs 0.25 for the homograph
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import cv2
@@ -290,6 +289,9 @@ class MotionTracker:
         dof = np.full(n, 3)
         cur_obs = np.c_[win.xy[:, -1], win.disparity_px[:, -1]].astype(np.float64)
         pose_cur = win.pose[-1]
+        spread = None
+        if p.edge_points == "contour" and p.contour_spread_noise:
+            spread = self._near_disparity_spread()
         for c0 in np.unique(ref[ref >= 0]):
             T = pose_cur @ invert(win.pose[c0])
             R, t = T[:3, :3], T[:3, 3]
@@ -304,13 +306,28 @@ class MotionTracker:
                 r2[sel] = np.einsum("ij,ij->i", comps, comps)
                 dof[sel] = dd
             if edge.any() and p.edge_points == "contour":
-                r2[edge], dof[edge] = self._contour_residuals(edge, c0, R, t)
+                r2[edge], dof[edge] = self._contour_residuals(edge, c0, R, t, None if spread is None else spread[edge])
         return r2, dof
 
-    def _contour_residuals(self, sel: np.ndarray, c0: int, R: np.ndarray, t: np.ndarray):
+    def _near_disparity_spread(self) -> np.ndarray:
+        """(N,) standard deviation over the window of each track's near-side disparity (its own
+        where it is not on an edge), px; 0 where it has no finite sample."""
+        win = self.window
+        hist = np.where(win.on_edge, win.near_disparity_px, win.disparity_px)
+        ok = np.isfinite(hist)
+        n = ok.sum(axis=1)
+        filled = np.where(ok, hist, 0.0)
+        mean = filled.sum(axis=1) / np.maximum(n, 1)
+        dev = np.where(ok, hist - mean[:, None], 0.0)
+        return np.sqrt((dev * dev).sum(axis=1) / np.maximum(n, 1))
+
+    def _contour_residuals(self, sel: np.ndarray, c0: int, R: np.ndarray, t: np.ndarray,
+                           spread: np.ndarray | None = None):
         """Residuals of tracks on an occluding contour (at the reference or the current frame):
         near-surface disparity, image residual across the contour only (see
-        ``contour_residual_sq``). Tracks with no contour normal in either frame get NaN."""
+        ``contour_residual_sq``). Tracks with no contour normal in either frame get NaN.
+        spread: (sel.sum(),) their near-side disparity spread over the window, px
+        (``_near_disparity_spread``), used as the least disparity sigma; None = not used."""
         win = self.window
         p = self.params
         g = self.geom
@@ -324,13 +341,9 @@ class MotionTracker:
             d1 = np.full(d1.shape, np.nan)
         # the near side inside the window changes as the window slides along the outline: its
         # disparity's spread over the window (when larger than the matcher's sigma) is its noise
-        hist = np.where(win.on_edge[sel], win.near_disparity_px[sel], win.disparity_px[sel])
-        with np.errstate(invalid="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            spread = np.nanstd(hist, axis=1)
         sd = np.full(d0.shape, p.sigma_disparity_px)
-        if p.contour_spread_noise:
-            sd = np.fmax(sd, np.nan_to_num(spread, nan=0.0))
+        if spread is not None:
+            sd = np.fmax(sd, spread)
         ok = np.isfinite(normal[:, 0]) & np.isfinite(d0)
         r2 = np.full(d0.shape, np.nan)
         dof = np.full(d0.shape, 2)
