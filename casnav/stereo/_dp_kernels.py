@@ -445,34 +445,43 @@ def _backtrack(cost, phi, jump, ks, st, estar, endx, pathi):
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill):
+def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last):
     """Path solver outputs. Matched pixels take their path disparity (subpixel); an unmatched
     (occluded) pixel takes the smaller of the nearest matches left and right of it on its
     scanline (BT: an occluded pixel belongs to the farther surface). margin = curvature of the
     aggregated cost at the match, c(δ−1) − 2c(δ) + c(δ+1) (0 where it is not defined). Every pixel
     passes the LR check: the path's matches are one-to-one by construction.
-    Scratch fill (W,) int32."""
+    Scratch fill (W, LANES), last (LANES,) int32; loops run over lanes innermost."""
     w, n2, nl = cost.shape
     nd = n2 - 2
     for l in range(nl):
-        last = 0
-        for x in range(w):  # nearest match to the left
-            if pathi[x, l] > 0:
-                last = pathi[x, l]
-            fill[x] = last
-        last = 0
-        for x in range(w - 1, -1, -1):  # and to the right: the smaller disparity
-            i = pathi[x, l]
-            f = FLAG_LR_OK
+        last[l] = 0
+    for x in range(w):  # nearest match to the left (or the pixel's own)
+        pr = pathi[x]
+        fr = fill[x]
+        for l in range(nl):
+            if pr[l] > 0:
+                last[l] = pr[l]
+            fr[l] = last[l]
+    for l in range(nl):
+        last[l] = 0
+    for x in range(w - 1, -1, -1):  # and to the right: the smaller disparity
+        pr = pathi[x]
+        fr = fill[x]
+        for l in range(nl):
+            i = pr[l]
             if i > 0:
-                last = i
-                f |= FLAG_ON_PATH
+                last[l] = i
             else:
-                i = fill[x] if last == 0 else (last if fill[x] == 0 else min(fill[x], last))
-                i = max(i, 1)
-            bdl = i - 1
+                a = fr[l]
+                b = last[l]
+                i = a if b == 0 else (b if a == 0 else min(a, b))
+                fr[l] = max(i, 1)
+        for l in range(nl):
+            i = pr[l]
+            bdl = (i if i > 0 else fr[l]) - 1
             disp[x, row0 + l] = _subpixel(cost, x, l, d0, bdl, subpixel)
-            flags[x, row0 + l] = f
+            flags[x, row0 + l] = (FLAG_ON_PATH | FLAG_LR_OK) if i > 0 else FLAG_LR_OK
             m = np.float32(0)
             if 0 < bdl < nd - 1 and d0 + bdl + 1 <= x:
                 m = max(cost[x, bdl, l] - 2 * cost[x, bdl + 1, l] + cost[x, bdl + 2, l], np.float32(0))
@@ -525,7 +534,8 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
     estar = np.empty(nl, np.float32)
     endx = np.empty(nl, np.int32)
     pathi = np.empty((w, nl), np.int32)
-    fill = np.empty(w, np.int32)
+    fill = np.empty((w, nl), np.int32)
+    last = np.empty(nl, np.int32)
     jb = np.empty((w, nl), np.float32)
     s = np.empty(nl, np.float32)
     b = np.empty(nl, np.float32)
@@ -568,7 +578,7 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
             _forward(cost, jb, ks, st, phi, sa, sb, sc, s, estar, endx)
             if solver == SOLVER_PATH:
                 _backtrack(cost, phi, jb, ks, st, estar, endx, pathi)
-                _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill)
+                _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last)
             else:
                 _backward_decide(d0, cost, phi, estar, jb, ks, st, pa, pb, pc, sa, sb, sc, s, mcol, b,
                                  bd, b2, right_val, right_best, win, best_m, margin)

@@ -295,9 +295,11 @@ class BTDPMatcher:
             l2, lmin, lmax, r2, rmin, rmax, jump, spans[i][0], spans[i][1], nd, blk_lo, blk_hi, r,
             kr, ks, start, int(p.lr_tol_px), bool(p.subpixel), SOLVERS[p.dp_solver], disp, flags, margin,
             self._work[i]))
-        flags = flags.T[:h]
-        return RawDP(np.ascontiguousarray(disp.T[:h]), (flags & K.FLAG_ON_PATH) > 0,
-                     (flags & K.FLAG_LR_OK) > 0, margin.T[:h] / np.float32(u))
+        flags = cv2.transpose(flags)[:h]  # (OpenCV's transposes: numpy's strided copies are slow)
+        margin = cv2.transpose(margin)[:h]
+        margin *= np.float32(1.0 / u)
+        return RawDP(cv2.transpose(disp)[:h], (flags & K.FLAG_ON_PATH) > 0, (flags & K.FLAG_LR_OK) > 0,
+                     margin)
 
     def compute(self, left_gray: np.ndarray, right_gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(disparity_px (H, W) float32 NaN = invalid, confidence (H, W) float32 in [0, 1])."""
