@@ -55,6 +55,8 @@ class StereoFrame:
     t_s: capture time in seconds (clip timestamps.csv, or a monotonic device clock).
     left, right: (H, W) uint8 grayscale or (H, W, 3) uint8 BGR; same shape, rectified.
     gt: ground truth when the source has it.
+    disparity_px: the camera's own disparity of the left image when it computes one (OAK-D
+        on-device stereo), (H, W) float32 px, NaN = invalid; used by depth method "device".
     """
 
     index: int
@@ -62,6 +64,7 @@ class StereoFrame:
     left: np.ndarray
     right: np.ndarray
     gt: FrameGT | None = None
+    disparity_px: np.ndarray | None = None
 
     @property
     def size(self) -> tuple[int, int]:

@@ -494,7 +494,8 @@ def warm_up(rig, config, frames: int = WARMUP_FRAMES, seed: int = 0,
                 return
             left = np.ascontiguousarray(base[:, i + 4: i + 4 + w])
             right = np.ascontiguousarray(base[:, i + 8: i + 8 + w])
-            proc.process(StereoFrame(i, i / 30.0, left, right))
+            disparity = np.full((h, w), 4.0, np.float32)  # (for depth method "device")
+            proc.process(StereoFrame(i, i / 30.0, left, right, disparity_px=disparity))
     finally:
         proc.close()
 
@@ -524,6 +525,10 @@ def run_live(source, config=None, *, record: str | Path | None = None, preview: 
     if rig is None:
         raise CasnavError(f"{source.name}: raw (uncalibrated) frames cannot be processed; "
                           "give a calibration or use a rectified source")
+    if cfg.depth.method == "device" and not getattr(source, "with_disparity", False):
+        raise CasnavError(f"{source.name}: depth method 'device' needs a camera that computes "
+                          "disparity itself; open the OAK-D with oak:?disparity=1 or set "
+                          "[depth] method = \"bt-dp\"")
     own_processor = processor is None
     if own_processor:
         from casnav.pipeline.process import FrameProcessor

@@ -64,7 +64,7 @@ class FrameProcessor:
         """
         self._check_size(frame)
         t0 = time.perf_counter()
-        depth_future = self._pool.submit(self._timed_depth, frame.left, frame.right)
+        depth_future = self._pool.submit(self._timed_depth, frame)
         klt_ms = self._track(frame)
         depth, depth_ms = depth_future.result()
         return self._finish(frame, depth, depth_ms, klt_ms, t0)
@@ -74,7 +74,7 @@ class FrameProcessor:
         no per-stream state, so it may run for the next frame while another thread is in
         ``motion_stage`` for this one."""
         self._check_size(frame)
-        return self._timed_depth(frame.left, frame.right)
+        return self._timed_depth(frame)
 
     def motion_stage(self, frame: StereoFrame, depth: DepthMap, depth_ms: float) -> FrameResult:
         """The second half: KLT tracking, motion and objects of ``frame`` given its depth (from
@@ -121,9 +121,9 @@ class FrameProcessor:
             motion=motion,
         )
 
-    def _timed_depth(self, left, right):
+    def _timed_depth(self, frame: StereoFrame):
         t = time.perf_counter()
-        depth = self.depth.compute(left, right)
+        depth = self.depth.compute(frame.left, frame.right, frame.disparity_px, where=f"frame {frame.index}")
         return depth, (time.perf_counter() - t) * 1e3
 
     def reset(self) -> None:

@@ -102,12 +102,21 @@ def rig_from_calibration(calib, size: tuple[int, int], K_rect: np.ndarray | None
     return Rig.from_rectified(f_px, K_rect[0, 2], K_rect[1, 2], baseline_m, w, h)
 
 
+def device_disparity_px(raw: np.ndarray) -> np.ndarray:
+    """The OAK's fixed-point disparity frame ((H, W) uint16, SUBPIXEL_BITS fractional bits,
+    0 = invalid) as (H, W) float32 px, NaN = invalid."""
+    d = np.asarray(raw).astype(np.float32) / np.float32(2 ** SUBPIXEL_BITS)
+    d[d <= 0] = np.nan
+    return d
+
+
 class DepthaiSource(SourceBase):
     """Rectified (or, with ``raw``, unrectified) stereo from an OAK-D.
 
     mxid: device id, or None for the first OAK found. size: (w, h) mono output size, px.
-    disparity: also fetch the on-device disparity; ``device_disparity(index)`` returns it as
-        (H, W) float32 px, NaN = invalid, for the last few frames.
+    disparity: also fetch the on-device disparity: each frame carries it as ``disparity_px``
+        ((H, W) float32 px, NaN = invalid; depth method "device" uses it), and
+        ``device_disparity(index)`` returns it for the last few frames.
     """
 
     def __init__(self, mxid: str | None = None, *, fps: float | None = None,
@@ -183,14 +192,14 @@ class DepthaiSource(SourceBase):
             if self._index == 0 and not self.raw:
                 K = np.asarray(left.getTransformation().getIntrinsicMatrix(), np.float64)
                 self.rig = rig_from_calibration(self._calib, self.size, K)
+            d = None
             if self.with_disparity:
-                d = group["disparity"].getFrame().astype(np.float32) / float(2 ** SUBPIXEL_BITS)
-                d[d <= 0] = np.nan
+                d = device_disparity_px(group["disparity"].getFrame())
                 self._disparities[self._index] = d
                 while len(self._disparities) > DISPARITY_KEEP:
                     self._disparities.popitem(last=False)
             frame = StereoFrame(self._index, t_s, np.ascontiguousarray(left.getFrame()),
-                                np.ascontiguousarray(right.getFrame()))
+                                np.ascontiguousarray(right.getFrame()), disparity_px=d)
             self._index += 1
             yield frame
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from casnav.errors import CasnavError
 from casnav.rig import Rig
 from casnav.stereo.disparity import BTDPMatcher, compute_disparity
+from casnav.stereo.postprocess import fill_holes
 from casnav.stereo.params import DepthParams
 from casnav.types import DepthMap
 
@@ -31,12 +33,34 @@ class DepthEstimator:
         self._baseline_m = rig.baseline_m
         self._matcher = BTDPMatcher(params) if params.method == "bt-dp" else None
 
-    def compute(self, left: np.ndarray, right: np.ndarray) -> DepthMap:
-        """left, right: (H, W) uint8 gray or (H, W, 3) uint8 BGR, rectified, same size."""
-        disp, conf = compute_disparity(left, right, self.params, matcher=self._matcher)
+    def compute(self, left: np.ndarray, right: np.ndarray, device_disparity_px: np.ndarray | None = None,
+                where: str = "frame") -> DepthMap:
+        """left, right: (H, W) uint8 gray or (H, W, 3) uint8 BGR, rectified, same size.
+        device_disparity_px: the camera's disparity of this pair ((H, W) float32 px, NaN =
+        invalid), required by method "device" and ignored by the others. where: names the
+        frame in error messages."""
+        if self.params.method == "device":
+            disp, conf = self._device(left, device_disparity_px, where)
+        else:
+            disp, conf = compute_disparity(left, right, self.params, matcher=self._matcher)
         depth = self.rig.depth_from_disparity(disp)
         sigma = depth_uncertainty(depth, self._f_px, self._baseline_m, self.params.sigma_disparity_px)
         return DepthMap(disparity_px=disp, depth_m=depth, sigma_depth_m=sigma, confidence=conf)
+
+    def _device(self, left: np.ndarray, disp: np.ndarray | None, where: str):
+        if disp is None:
+            raise CasnavError(f"{where}: depth method 'device' needs the camera's own disparity, "
+                              "and this source gives none; open the OAK-D with oak:?disparity=1 or "
+                              "set [depth] method = \"bt-dp\"")
+        disp = np.asarray(disp, np.float32)
+        if disp.shape != np.shape(left)[:2]:
+            raise CasnavError(f"{where}: the camera's disparity is {disp.shape[1]}x{disp.shape[0]} but the "
+                              f"images are {np.shape(left)[1]}x{np.shape(left)[0]}; request both at one size")
+        disp = np.where(disp > 0, disp, np.nan).astype(np.float32)
+        conf = np.isfinite(disp).astype(np.float32)
+        if self.params.fill:
+            disp = fill_holes(disp)
+        return disp, conf
 
     def close(self) -> None:
         if self._matcher is not None:

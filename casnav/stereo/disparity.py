@@ -349,4 +349,7 @@ def compute_disparity(left: np.ndarray, right: np.ndarray, params: DepthParams =
         if params.fill:
             disp = fill_holes(disp)
         return disp, conf
+    if params.method == "device":
+        raise ValueError("depth method 'device' takes the camera's own disparity (DepthEstimator.compute "
+                         "with device_disparity_px); compute_disparity computes 'bt-dp' or 'sgbm'")
     raise ValueError(f"unknown depth method {params.method!r}; use one of {', '.join(METHODS)}")

@@ -13,7 +13,9 @@ class DepthParams:
     dissimilarity over the aggregation window (so they do not change with ``window_radius_px``).
     """
 
-    method: str = "bt-dp"  # "bt-dp" (Birchfield–Tomasi scanline DP, ours) or "sgbm" (OpenCV)
+    # "bt-dp" (Birchfield–Tomasi scanline DP, ours), "sgbm" (OpenCV) or "device" (the camera's
+    # own disparity, e.g. an OAK-D opened with oak:?disparity=1: no depth work on the CPU)
+    method: str = "bt-dp"
     # Disparities searched 0..ndisp-1, px. 48 suits the 320x240 OAK-D-like rig (f ~ 220 px,
     # B = 0.075 m, f*B ~ 16.5 px*m): depth down to ~0.35 m. SGBM rounds it up to a multiple of 16.
     ndisp: int = 48

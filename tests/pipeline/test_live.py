@@ -300,9 +300,9 @@ def sim_clip(tmp_path_factory):
 
 
 # objects confirmed from their first hit, so that this short, small clip has detections to compare;
-# a deep capture queue so that a load spike on a shared machine cannot drop a frame (equality of
+# deep capture and stage queues so that a load spike on a shared machine cannot drop a frame (equality of
 # the results needs every frame; bounded latency under overload is tested separately)
-TEST_TOML = "[objects]\nmin_hits = 1\n\n[live]\ncapture_queue_size = 64\n"
+TEST_TOML = "[objects]\nmin_hits = 1\n\n[live]\ncapture_queue_size = 64\nstage_queue_size = 64\n"
 
 
 @pytest.fixture(scope="module")
@@ -445,7 +445,8 @@ def test_live_results_equal_the_stages_run_frame_by_frame(sim_clip, replayed, te
         direct = [digest(proc.process(f)) for f in src]
         proc.close()
     got = []
-    deep = dataclasses.replace(cfg, live=dataclasses.replace(cfg.live, capture_queue_size=64))
+    deep = dataclasses.replace(cfg, live=dataclasses.replace(cfg.live, capture_queue_size=64,
+                                                              stage_queue_size=64))
     with open_source(f"clip:{sim_clip}", paced=True) as src:
         proc = FrameProcessor(src.rig, deep)
         pipe = LivePipeline(src, proc, deep.live, on_result=lambda r: got.append(digest(r)))
@@ -534,3 +535,32 @@ def test_progress_is_reported_while_running():
         seconds=5, progress=lambda s: seen.append((s.seconds, s.frames_out)), progress_interval_s=0.2)
     assert len(seen) >= 3 and stats.frames_out == 40
     assert [n for _, n in seen] == sorted(n for _, n in seen) and seen[-1][1] <= 40
+
+
+def test_device_depth_runs_on_the_cameras_disparity_and_needs_it():
+    """With [depth] method = "device" the real stages run on the disparity the frames carry (as
+    from oak:?disparity=1: no CPU stereo); a source without it is refused up front, saying what
+    to do."""
+    import numpy as np
+
+    from casnav.config import Config
+    from casnav.pipeline.live import run_live
+
+    cfg = dataclasses.replace(Config(), depth=dataclasses.replace(Config().depth, method="device"))
+    frames = [dataclasses.replace(f, disparity_px=np.full(f.left.shape, 2.5, np.float32))
+              for f in make_frames(12, 30)]
+    src = ListSource(frames, fps=30)
+    with pytest.raises(CasnavError, match="oak:\\?disparity=1"):
+        run_live(src, cfg, audio=False, seconds=5)
+    src.with_disparity = True
+    stats = run_live(src, cfg, audio=False, seconds=10)
+    assert stats.frames_out + stats.dropped == 12 and stats.processing_errors == 0, stats.to_json()
+    from casnav.pipeline.process import FrameProcessor
+
+    proc = FrameProcessor(src.rig, cfg)
+    try:
+        depth = proc.process(frames[0]).depth
+    finally:
+        proc.close()
+    assert (depth.disparity_px == 2.5).all()
+    np.testing.assert_allclose(depth.depth_m, src.rig.f_px * src.rig.baseline_m / 2.5, rtol=1e-6)

@@ -99,3 +99,12 @@ def test_casnav_run_oak_without_a_device_says_what_to_do(capsys):
     assert time.monotonic() - t0 < 6.0
     err = capsys.readouterr().err
     assert "no OAK device found" in err and "udev" in err
+
+
+def test_device_disparity_fixed_point_to_px():
+    from casnav.sources.depthai_source import SUBPIXEL_BITS, device_disparity_px
+
+    raw = np.array([[0, 2 ** SUBPIXEL_BITS, 3 * 2 ** SUBPIXEL_BITS + 1]], np.uint16)
+    d = device_disparity_px(raw)
+    assert d.dtype == np.float32 and np.isnan(d[0, 0])
+    np.testing.assert_array_equal(d[0, 1:], [1.0, 3.0 + 2.0 ** -SUBPIXEL_BITS])

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
+from casnav.errors import CasnavError
 from casnav.evaluate.depth_metrics import disparity_metrics
 from casnav.rig import Rig
 from casnav.stereo import _dp_kernels as K
@@ -143,6 +144,26 @@ def test_depth_estimator_depth_and_uncertainty(rng):
     np.testing.assert_allclose(dm.depth_m[sel], fb / gt[sel], rtol=1e-3)
     np.testing.assert_allclose(dm.sigma_depth_m[sel], dm.depth_m[sel] ** 2 * 0.5 / fb, rtol=1e-4)
     assert dm.confidence.dtype == np.float32 and 0 <= dm.confidence.min() <= dm.confidence.max() <= 1
+
+
+def test_device_method_uses_the_cameras_disparity(rng):
+    """Depth method "device": the camera's disparity (0 = invalid, as an OAK-D sends it) becomes
+    the depth map; without it, or at another size, a clear error names the frame."""
+    left, right, gt, _ = layered_pair(rng)
+    rig = Rig.from_rectified(220.0, 48.0, 20.0, 0.075, left.shape[1], left.shape[0])
+    cam = gt.astype(np.float32).copy()
+    cam[:, :3] = 0.0  # invalid on the device
+    with DepthEstimator(rig, replace(DepthParams(), method="device", fill=False)) as est:
+        dm = est.compute(left, right, cam, where="frame 7")
+        assert np.isnan(dm.disparity_px[:, :3]).all() and (dm.confidence[:, :3] == 0).all()
+        np.testing.assert_allclose(dm.depth_m[:, 3:], 220.0 * 0.075 / gt[:, 3:], rtol=1e-6)
+        assert (dm.confidence[:, 3:] == 1).all()
+        with pytest.raises(CasnavError, match="frame 7.*oak:\\?disparity=1"):
+            est.compute(left, right, None, where="frame 7")
+        with pytest.raises(CasnavError, match="frame 7.*at one size"):
+            est.compute(left, right, cam[:, :-1], where="frame 7")
+    with DepthEstimator(rig, replace(DepthParams(), method="device")) as est:  # filled: dense
+        assert np.isfinite(est.compute(left, right, cam).disparity_px).all()
 
 
 # ------------------------------------------------------------------ real pairs (tests/data copies)
