@@ -145,6 +145,37 @@ def _prepare(gray: np.ndarray, params: DepthParams, hp: int, out=None):
     return out
 
 
+def _jump_transposed(gray: np.ndarray, params: DepthParams, hp: int) -> np.ndarray:
+    """``jump_penalties`` as the kernel takes them: (W, hp) float32, rows edge-padded to hp."""
+    jump = jump_penalties(gray, params)
+    jump = cv2.copyMakeBorder(jump, 0, hp - gray.shape[0], 0, 0, cv2.BORDER_REPLICATE)
+    return cv2.transpose(jump)
+
+
+def _post_rows(raw: RawDP, params: DepthParams, y0: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows y0..y1-1 of the post-processed map: invalid pixels (BT occlusions, failed LR check)
+    removed, the vertical median (reading ``median // 2`` context rows beyond the band, so bands
+    give the whole map's values), holes filled; and the confidence. (y1 - y0, W) float32 each."""
+    p = params
+    h = raw.disparity_px.shape[0]
+    valid = np.ones((y1 - y0, raw.disparity_px.shape[1]), bool)
+    if p.occluded_invalid:
+        valid &= raw.on_path[y0:y1]
+    if p.lr_check:
+        valid &= raw.lr_ok[y0:y1]
+    conf = np.clip(raw.margin[y0:y1] / np.float32(p.confidence_margin), 0, 1).astype(np.float32)
+    disp = raw.disparity_px[y0:y1]
+    if p.median > 1:
+        r = p.median // 2
+        a, b = max(y0 - r, 0), min(y1 + r, h)
+        disp = vertical_median(raw.disparity_px[a:b], p.median)[y0 - a:y0 - a + (y1 - y0)]
+    disp = np.where(valid, disp, np.nan).astype(np.float32)
+    conf[~valid] = 0
+    if p.fill and not p.segment_smoothing:
+        disp = fill_holes(disp)
+    return disp, conf
+
+
 def max_dissimilarity(params: DepthParams) -> float:
     """Largest BT dissimilarity summed over the weighted channels, gray levels."""
     sobel = 2.0 * params.prefilter_cap
@@ -273,12 +304,13 @@ class BTDPMatcher:
         if self._pool is None:
             l2, lmin, lmax = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
             r2, rmin, rmax = self._prep[1] = _prepare(right_gray, p, hp, self._prep[1])
-        else:  # the two images in parallel (numpy copies and OpenCV release the GIL)
+            jump = _jump_transposed(left_gray, p, hp)
+        else:  # in parallel (numba, OpenCV and large numpy operations release the GIL)
             right_job = self._pool.submit(_prepare, right_gray, p, hp, self._prep[1])
+            jump_job = self._pool.submit(_jump_transposed, left_gray, p, hp)
             l2, lmin, lmax = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
             r2, rmin, rmax = self._prep[1] = right_job.result()
-        jump = np.pad(jump_penalties(left_gray, p), ((0, hp - h), (0, 0)), mode="edge")
-        jump = np.ascontiguousarray(jump.T)
+            jump = jump_job.result()
         if self._out is None or self._out[0].shape != (w, hp):  # reused: the results are copies
             self._out = (np.empty((w, hp), np.float32), np.empty((w, hp), np.uint8),
                          np.empty((w, hp), np.float32))
@@ -307,23 +339,19 @@ class BTDPMatcher:
         c2f = p.coarse_to_fine and left_gray.shape[1] >= max(p.coarse_min_width_px, COARSE_MIN_WIDTH_PX)
         bounds = self.coarse_bounds(left_gray, right_gray) if c2f else None
         raw = self.raw(left_gray, right_gray, bounds)
-        valid = np.ones(raw.disparity_px.shape, bool)
-        if p.occluded_invalid:
-            valid &= raw.on_path
-        if p.lr_check:
-            valid &= raw.lr_ok
-        conf = np.clip(raw.margin / np.float32(p.confidence_margin), 0, 1).astype(np.float32)
-        disp = raw.disparity_px
-        if p.median > 1:
-            disp = vertical_median(disp, p.median)
-        disp = np.where(valid, disp, np.nan).astype(np.float32)
-        conf[~valid] = 0
-        if p.segment_smoothing:
+        h = left_gray.shape[0]
+        if p.segment_smoothing:  # (segments span the image: one band)
+            disp, conf = _post_rows(raw, p, 0, h)
             from casnav.stereo.segmentation import segment_smooth
             disp = segment_smooth(disp, left_gray, p)
-        if p.fill:
-            disp = fill_holes(disp)
-        return disp, conf
+            return (fill_holes(disp) if p.fill else disp), conf
+        if self._pool is None or h < 2 * K.LANES:
+            return _post_rows(raw, p, 0, h)
+        mid = h // 2  # two bands in parallel: the same maps (each band sees its median context)
+        top = self._pool.submit(_post_rows, raw, p, 0, mid)
+        bottom = _post_rows(raw, p, mid, h)
+        (d0, c0), (d1, c1) = top.result(), bottom
+        return np.concatenate([d0, d1]), np.concatenate([c0, c1])
 
 
 def compute_disparity(left: np.ndarray, right: np.ndarray, params: DepthParams = DepthParams(),

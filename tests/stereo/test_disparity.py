@@ -109,6 +109,11 @@ def test_threads_give_identical_maps(rng):
     m2.close()
     np.testing.assert_array_equal(a.disparity_px, b.disparity_px)
     np.testing.assert_array_equal(a.on_path, b.on_path)
+    for dp in (replace(p, median=5), replace(p, median=3, fill=False)):  # post-processing in 2 bands
+        m1, m2 = BTDPMatcher(dp), BTDPMatcher(replace(dp, threads=2))
+        for x, y in zip(m1.compute(left, right), m2.compute(left, right)):
+            np.testing.assert_array_equal(x, y)
+        m2.close()
 
 
 def test_kernel_releases_the_gil():
