@@ -9,26 +9,28 @@ BT-DP here = Birchfield–Tomasi's sampling-insensitive dissimilarity on two cha
 clipped x-derivative prefilter, plus the intensity at ``intensity_weight``), summed over a
 (2r+1)² box, then BT's scanline DP (occlusion penalty κ_occ, match reward κ_r, ordering and
 uniqueness, jumps cheap only at intensity edges — BT's "sided" handling of untextured areas —
-plus ±1 px slant steps at κ_slant) solved forwards and backwards for min-marginals; winner per
-pixel, BT occlusions and a left–right check of the marginals mark invalid pixels, the paper's
-vertical median removes streaks, a row-wise background fill makes the map dense. Measured on
-Motorcycle/Aloe/Cones at 320 and 640 px (bad-2, all pixels, dense): 7.9–10.0 % vs 9.4–13.1 %
-for the best SGBM mode; each stage's switch was measured (see ``casnav bench depth`` and the
-parameter comments; sums of bad-2 over the three pairs at 320 px): prefilter −28 %, LR check
-−3 %, median 5 instead of 3 −1 %, slant steps −2 %, edge-gated jumps (factor 3) −5 %;
-segment smoothing +10 % (worse, off).
+plus ±1 px slant steps at κ_slant). The default solver (``dp_solver = "path"``) is BT's own: a
+forward pass and the exact backtracking of one optimal sequence per scanline; unmatched pixels
+are BT occlusions (invalid). ``"marginals"`` solves forwards and backwards for min-marginals
+instead (winner per pixel, a left–right check of the marginals, a marginal-gap confidence) at
+about twice the DP work, and measured no better (bad-2, all pixels, 320/640 px: Motorcycle
+7.83/7.87 vs 7.82/7.86 path, Aloe 6.69/5.56 vs 6.38/5.34, Cones 9.31/10.07 vs 9.16/10.11).
+The paper's vertical median removes streaks, a row-wise background fill makes the map dense.
+Each stage's switch was measured (see ``casnav bench depth`` and the parameter comments; sums of
+bad-2 over the three pairs at 320 px): prefilter −28 %, LR check −3 %, median 5 instead of 3
+−1 %, slant steps −2 %, edge-gated jumps (factor 3) −5 %; segment smoothing +10 % (worse, off).
 
 Coarse-to-fine (``coarse_to_fine``, default): a full-range BT-DP of the half-size pair (1/8 of
 the work) bounds the disparities each 16-row block searches at full size (1st..99th percentile
 of the coarse disparities near the block ± 2 px), so the cost volume and the DP shrink to
-0.35–0.7 of the full range on the Middlebury pairs; bad-2 stays within ±0.2 of the full-range
-DP on all six pair/size cases; with the reused buffers, single-thread CPU time per pair fell
-1.1× (Motorcycle@320) to 2.0× (Cones@640) against the full-range DP — still 1.7–2.8× the CPU
-time of StereoSGBM. Threads split the blocks by their work (disparity ranges), not by rows.
-Tried and dropped (no gain measured): per-column ranges inside a block (0.16–0.43 of the full
-range, but the per-column bookkeeping — direct box sums, INF fills, full-range occlusion scans —
-cost as much as it saved), cheaper coarse passes (one channel, 3×3 window), sub-bands of 2
-blocks.
+0.35–0.7 of the full range on the Middlebury pairs; bad-2 stays within ±0.3 of the full-range
+DP on all six pair/size cases, and it is 1.1–1.6× faster except on Motorcycle@320 (0.9×).
+Threads split the blocks by their work (disparity ranges), not by rows; results do not depend
+on the number of threads. Tried and dropped (no gain measured): per-column ranges inside a block
+(the per-column bookkeeping cost as much as it saved), cheaper coarse passes (one channel, 3×3
+window), sub-bands of 2 blocks, 32- or 64-row lane blocks (same speed, more padding), fusing the
+forward pass's loops (LLVM then stops vectorising them), one BT channel (5–11 % faster, bad-2
+up by 0.6–2.5 points).
 """
 
 from __future__ import annotations
