@@ -43,6 +43,7 @@ import cv2
 import numpy as np
 
 from casnav.stereo import _dp_kernels as K
+from casnav.stereo._c2f_kernels import band_histogram_ranges
 from casnav.stereo.params import DepthParams
 from casnav.stereo.postprocess import fill_holes, vertical_median
 from casnav.stereo.sgbm import sgbm_disparity
@@ -184,6 +185,9 @@ def max_dissimilarity(params: DepthParams) -> float:
     return {"none": 255.0, "xsobel": sobel}.get(params.prefilter, sobel + 255.0 * params.intensity_weight)
 
 
+COARSE_BIN_PX = 0.125  # coarse-to-fine percentiles are read off histograms with bins this wide, px
+
+
 BLOCK_FIXED_WORK = 2.0  # per-block work independent of its disparity range, in disparities
 
 
@@ -259,15 +263,15 @@ class BTDPMatcher:
         sy = size[1] / h
         m = int(p.coarse_margin_px)
         q = float(p.coarse_percentile)
-        for b in range(n_blocks):
-            y0 = int(np.floor(max(b * K.LANES - p.coarse_row_margin_px, 0) * sy))
-            y1 = int(np.ceil(min((b + 1) * K.LANES + p.coarse_row_margin_px, h) * sy))
-            v = dc[y0:max(y1, y0 + 1)]
-            v = v[np.isfinite(v)]
-            if v.size:
-                vlo, vhi = np.percentile(v, (q, 100.0 - q))
-                lo[b] = min(max(int(np.floor(vlo)) - m, 0), nd - 1)
-                hi[b] = max(min(int(np.ceil(vhi)) + m + 1, nd), lo[b] + 1)
+        b = np.arange(n_blocks)
+        y0 = np.floor(np.maximum(b * K.LANES - p.coarse_row_margin_px, 0) * sy).astype(np.int64)
+        y1 = np.maximum(np.ceil(np.minimum((b + 1) * K.LANES + p.coarse_row_margin_px, h) * sy).astype(np.int64),
+                        y0 + 1)
+        vlo, vhi, count = np.zeros(n_blocks), np.zeros(n_blocks), np.zeros(n_blocks, np.int64)
+        band_histogram_ranges(np.ascontiguousarray(dc, np.float32), y0, y1, q, COARSE_BIN_PX, vlo, vhi, count)
+        for b in np.flatnonzero(count):
+            lo[b] = min(max(int(np.floor(vlo[b])) - m, 0), nd - 1)
+            hi[b] = max(min(int(np.ceil(vhi[b])) + m + 1, nd), lo[b] + 1)
         return group_bounds(lo, hi)
 
     def _run_spans(self, spans, run) -> None:
