@@ -156,19 +156,26 @@ def _random_bounds(rng, h, nd):
     return (lo, hi), glo[rows], ghi[rows]
 
 
-@pytest.mark.parametrize("banded", [False, True])
-@pytest.mark.parametrize("h,w,nd,radius,ks,subpixel,threads,pre", CASES)
-def test_kernel_equals_reference(rng, h, w, nd, radius, ks, subpixel, threads, pre, banded):
+def _run_case(rng, h, w, nd, radius, ks, subpixel, threads, pre, banded, solver):
+    """A random pair, its parameters and the kernel's RawDP; also the per-row ranges it used."""
     left, right = _random_pair(rng, h, w, shift=2)
     p = DepthParams(ndisp=nd, window_radius_px=radius, kappa_slant=ks, subpixel=subpixel,
                     threads=threads, kappa_occ=10.0, kappa_r=20.0, edge_threshold=30.0,
-                    prefilter=pre, intensity_weight=0.25, dp_solver="marginals")
+                    prefilter=pre, intensity_weight=0.25, dp_solver=solver)
     bounds, row_lo, row_hi = _random_bounds(rng, h, nd) if banded else (None, None, None)
     m = BTDPMatcher(p)
     try:
         raw = m.raw(left, right, bounds)
     finally:
         m.close()
+    return left, right, p, raw, row_lo, row_hi
+
+
+@pytest.mark.parametrize("banded", [False, True])
+@pytest.mark.parametrize("h,w,nd,radius,ks,subpixel,threads,pre", CASES)
+def test_kernel_equals_reference(rng, h, w, nd, radius, ks, subpixel, threads, pre, banded):
+    left, right, p, raw, row_lo, row_hi = _run_case(rng, h, w, nd, radius, ks, subpixel, threads, pre,
+                                                    banded, "marginals")
     d_ref, path_ref, lr_ref, margin_ref = reference(left, right, p, row_lo, row_hi)
     if subpixel:
         np.testing.assert_allclose(raw.disparity_px, d_ref, atol=1e-5)
@@ -235,16 +242,8 @@ def test_path_solver_traces_an_optimal_sequence(rng, h, w, nd, radius, ks, subpi
     """The "path" solver returns, per scanline, a valid sequence of exactly the optimal cost E*
     whose matches all lie on optimal paths; unmatched pixels take the smaller neighbouring match;
     the margin is the cost curvature at the match."""
-    left, right = _random_pair(rng, h, w, shift=2)
-    p = DepthParams(ndisp=nd, window_radius_px=radius, kappa_slant=ks, subpixel=False,
-                    threads=threads, kappa_occ=10.0, kappa_r=20.0, edge_threshold=30.0,
-                    prefilter=pre, intensity_weight=0.25, dp_solver="path")
-    bounds, row_lo, row_hi = _random_bounds(rng, h, nd) if banded else (None, None, None)
-    m = BTDPMatcher(p)
-    try:
-        raw = m.raw(left, right, bounds)
-    finally:
-        m.close()
+    left, right, p, raw, row_lo, row_hi = _run_case(rng, h, w, nd, radius, ks, False, threads, pre,
+                                                    banded, "path")
     rows = []
     reference(left, right, p, row_lo, row_hi, detail=rows)
     u = 2 * (2 * radius + 1) ** 2
