@@ -19,11 +19,13 @@ class MotionParams:
     # ---------------------------------------------------------------- background model
     model: str = "stereo6dof"          # "stereo6dof" (R, t from stereo depth) or "homography" (paper)
     window_frames: int = 6             # frames in the sliding trajectory window (model fitted first→last)
+                                       # (e2e sim 101+102: 4 -> recall 0.61→0.43; 8 / 10 -> false alarms 15→34 / 45 per min)
 
     # ---------------------------------------------------------------- KLT tracks
     max_tracks: int = 500              # upper bound on simultaneously tracked points
     corner_quality: float = 0.01       # Shi–Tomasi quality level (fraction of the best corner score)
     corner_min_distance_px: float = 7.0  # minimum spacing of corners, and radius of "already tracked"
+                                         # (5: recall 0.61→0.67 but false alarms 15→31/min)
     corner_block_px: int = 5           # Shi–Tomasi structure-tensor window, px
     lk_window_px: int = 9              # Lucas–Kanade window side, px
     lk_levels: int = 3                 # pyramid levels above the base image

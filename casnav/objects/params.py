@@ -13,7 +13,7 @@ from dataclasses import dataclass
 class ObjectParams:
     # --- which sparse points are evidence -------------------------------------------------------
     min_points: int = 3                   # moving (MotionEstimate.moving), depth-consistent points
-                                          # needed to form an object
+                                          # needed to form an object (2: false alarms 15 -> 36/min)
     moving_memory_frames: int = 0         # a point flagged moving stays evidence this many frames
                                           # (by track id); 0 = only this frame's decision. Measured
                                           # (sim 101+102): 4 raises recall 0.37 -> 0.45 but false
@@ -79,7 +79,8 @@ class ObjectParams:
     static_speed_mps: float = 0.4         # not reported while its ground speed is below this:
                                           # speed + static_sigmas * sigma_speed < static_speed_mps
     static_sigmas: float = 0.0            # margin of that test in sigmas (0 = the point estimate;
-                                          # > 0 reports uncertain slow objects too)
+                                          # > 0 reports uncertain slow objects too; -0.5 / -1, i.e.
+                                          # only significantly moving: recall 0.61 -> 0.59 / 0.55)
 
     # --- approaching / ranking -------------------------------------------------------------------
     approach_speed_mps: float = 0.3       # closing speed above which an object is "approaching"
