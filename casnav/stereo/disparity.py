@@ -30,7 +30,8 @@ on the number of threads. Tried and dropped (no gain measured): per-column range
 (the per-column bookkeeping cost as much as it saved), cheaper coarse passes (one channel, 3×3
 window), sub-bands of 2 blocks, 32- or 64-row lane blocks (same speed, more padding), fusing the
 forward pass's loops (LLVM then stops vectorising them), one BT channel (5–11 % faster, bad-2
-up by 0.6–2.5 points).
+up by 0.6–2.5 points), a row-oriented cost volume (BT and both boxes in long loops over x, then
+scattered into the lane layout: exact, but 25–35 % slower).
 """
 
 from __future__ import annotations
