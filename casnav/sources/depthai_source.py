@@ -35,6 +35,7 @@ DEPTHAI_NAMES = (
     "node.StereoDepth", "node.StereoDepth.build", "node.StereoDepth.PresetMode.FAST_DENSITY",
     "node.StereoDepth.setRectification", "node.StereoDepth.setLeftRightCheck",
     "node.StereoDepth.setSubpixel", "node.StereoDepth.setSubpixelFractionalBits",
+    "node.StereoDepth.setDepthAlign", "StereoDepthConfig.AlgorithmControl.DepthAlign.RECTIFIED_LEFT",
     "node.StereoDepth.rectifiedLeft", "node.StereoDepth.rectifiedRight", "node.StereoDepth.disparity",
     "node.Sync", "node.Sync.inputs", "node.Sync.out", "node.Sync.setSyncThreshold",
     "Node.Output.link", "Node.Output.createOutputQueue",
@@ -160,6 +161,9 @@ class DepthaiSource(SourceBase):
                 stereo.setLeftRightCheck(True)
                 stereo.setSubpixel(True)
                 stereo.setSubpixelFractionalBits(SUBPIXEL_BITS)
+                # the disparity of the rectified *left* image (the one casnav processes); the
+                # default alignment differs between depthai releases
+                stereo.setDepthAlign(dai.StereoDepthConfig.AlgorithmControl.DepthAlign.RECTIFIED_LEFT)
                 stereo.rectifiedLeft.link(sync.inputs["left"])
                 stereo.rectifiedRight.link(sync.inputs["right"])
                 if self.with_disparity:
