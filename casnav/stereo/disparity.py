@@ -189,6 +189,7 @@ def max_dissimilarity(params: DepthParams) -> float:
 COARSE_BIN_PX = 0.125  # coarse-to-fine percentiles are read off histograms with bins this wide, px
 
 
+MIN_BLOCKS_PER_THREAD = 2  # smaller images (e.g. the coarse pass) run on one thread: hand-overs cost more
 BLOCK_FIXED_WORK = 2.0  # per-block work independent of its disparity range, in disparities
 
 
@@ -196,7 +197,7 @@ def _blocks(n_blocks: int, n: int, n_disp=None) -> list[tuple[int, int]]:
     """Split row blocks into ``n`` spans of about equal work (a block's work ~ its number of
     disparities ``n_disp[b]`` + BLOCK_FIXED_WORK; equal when None). The kernel's sub-bands are
     aligned groups of blocks whatever the split, so results do not depend on it."""
-    n = max(1, min(int(n), n_blocks))
+    n = max(1, min(int(n), n_blocks // MIN_BLOCKS_PER_THREAD))
     work = np.ones(n_blocks) if n_disp is None else np.asarray(n_disp, float) + BLOCK_FIXED_WORK
     cum = np.concatenate([[0.0], np.cumsum(work)])
     edges = [int(np.argmin(np.abs(cum - cum[-1] * k / n))) for k in range(n + 1)]
@@ -276,11 +277,15 @@ class BTDPMatcher:
         return group_bounds(lo, hi)
 
     def _run_spans(self, spans, run) -> None:
+        """run(i) for every span; the calling thread takes span 0 (one thread hand-over fewer)."""
         if self._pool is None or len(spans) == 1:
             for i in range(len(spans)):
                 run(i)
         else:
-            list(self._pool.map(run, range(len(spans))))
+            others = [self._pool.submit(run, i) for i in range(1, len(spans))]
+            run(0)
+            for f in others:
+                f.result()
 
     def raw(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None) -> RawDP:
         """Run the kernel on (H, W) uint8 gray images (no post-processing). bounds: None (all
@@ -290,7 +295,22 @@ class BTDPMatcher:
         with self._lock:  # one call at a time: the matcher's buffers are reused
             return self._raw(left_gray, right_gray, bounds)
 
-    def _raw(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None) -> RawDP:
+    def _inputs(self, left_gray: np.ndarray, right_gray: np.ndarray, hp: int, parallel: bool = True):
+        """Kernel images of both images and the transposed jump penalties (into the reused
+        buffers); with ``parallel`` and a pool, the right image and the jumps on workers."""
+        p = self.params
+        if self._pool is None or not parallel:
+            left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
+            right = self._prep[1] = _prepare(right_gray, p, hp, self._prep[1])
+            return left, right, _jump_transposed(left_gray, p, hp)
+        # (numba, OpenCV and large numpy operations release the GIL)
+        right_job = self._pool.submit(_prepare, right_gray, p, hp, self._prep[1])
+        jump_job = self._pool.submit(_jump_transposed, left_gray, p, hp)
+        left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
+        right = self._prep[1] = right_job.result()
+        return left, right, jump_job.result()
+
+    def _raw(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None, inputs=None) -> RawDP:
         p = self.params
         h, w = left_gray.shape
         nd = int(p.ndisp)
@@ -308,16 +328,8 @@ class BTDPMatcher:
                 (0 <= blk_lo).all() and (blk_lo < blk_hi).all() and (blk_hi <= nd).all()):
             raise ValueError(f"bounds must be two ({n_blocks},) int arrays with 0 <= lo < hi <= ndisp")
         blk_lo, blk_hi = group_bounds(blk_lo, blk_hi)
-        if self._pool is None:
-            l2, lmin, lmax = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
-            r2, rmin, rmax = self._prep[1] = _prepare(right_gray, p, hp, self._prep[1])
-            jump = _jump_transposed(left_gray, p, hp)
-        else:  # in parallel (numba, OpenCV and large numpy operations release the GIL)
-            right_job = self._pool.submit(_prepare, right_gray, p, hp, self._prep[1])
-            jump_job = self._pool.submit(_jump_transposed, left_gray, p, hp)
-            l2, lmin, lmax = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
-            r2, rmin, rmax = self._prep[1] = right_job.result()
-            jump = jump_job.result()
+        (l2, lmin, lmax), (r2, rmin, rmax), jump = (
+            inputs if inputs is not None else self._inputs(left_gray, right_gray, hp))
         if self._out is None or self._out[0].shape != (w, hp):  # reused: the results are copies
             self._out = (np.empty((w, hp), np.float32), np.empty((w, hp), np.uint8),
                          np.empty((w, hp), np.float32))
@@ -352,7 +364,7 @@ class BTDPMatcher:
             from casnav.stereo.segmentation import segment_smooth
             disp = segment_smooth(disp, left_gray, p)
             return (fill_holes(disp) if p.fill else disp), conf
-        if self._pool is None or h < 2 * K.LANES:
+        if self._pool is None or h < 2 * MIN_BLOCKS_PER_THREAD * K.LANES:
             return _post_rows(raw, p, 0, h)
         mid = h // 2  # two bands in parallel: the same maps (each band sees its median context)
         top = self._pool.submit(_post_rows, raw, p, 0, mid)
