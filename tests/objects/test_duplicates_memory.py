@@ -4,7 +4,7 @@ from casnav.objects.params import ObjectParams
 from casnav.objects.stage import ObjectTracker
 from casnav.objects.tracking import MultiObjectTracker, Track, box_overlap_of_smaller
 from casnav.rig import Rig
-from casnav.types import DepthMap, MotionEstimate
+from casnav.types import MotionEstimate
 
 
 def test_box_overlap_of_smaller():

@@ -1,6 +1,5 @@
 import cv2
 import numpy as np
-import pytest
 
 from casnav.objects.params import ObjectParams
 from casnav.objects.stage import ObjectTracker
