@@ -18,6 +18,19 @@ from casnav.motion import _klt_kernels as KK
 from casnav.motion.params import MotionParams
 
 
+def _shifted(a: np.ndarray, axis: int, last) -> np.ndarray:
+    """A new array: ``a`` moved one step back along ``axis`` (0 or 1), the last slot = ``last``
+    (what np.roll(a, -1, axis) and an assignment do, without np.roll's generic indexing)."""
+    out = np.empty_like(a)
+    if axis == 0:
+        out[:-1] = a[1:]
+        out[-1] = last
+    else:
+        out[:, :-1] = a[:, 1:]
+        out[:, -1] = last
+    return out
+
+
 class TrackWindow:
     """Trajectories of the live tracks over the last W frames (column W-1 = current frame).
 
@@ -73,28 +86,17 @@ class TrackWindow:
 
     def advance(self, new_xy: np.ndarray, t_s: float, frame_index: int) -> None:
         """Shift the window by one frame; new_xy (N, 2) are the surviving tracks' new positions."""
-        self.xy = np.roll(self.xy, -1, axis=1)
-        self.xy[:, -1] = new_xy
-        self.disparity_px = np.roll(self.disparity_px, -1, axis=1)
-        self.disparity_px[:, -1] = np.nan
-        self.sigma_disparity_px = np.roll(self.sigma_disparity_px, -1, axis=1)
-        self.sigma_disparity_px[:, -1] = np.nan
-        self.on_edge = np.roll(self.on_edge, -1, axis=1)
-        self.on_edge[:, -1] = False
-        self.cov_px2 = np.roll(self.cov_px2, -1, axis=1)
-        self.cov_px2[:, -1] = np.nan
-        self.edge_normal = np.roll(self.edge_normal, -1, axis=1)
-        self.edge_normal[:, -1] = np.nan
-        self.near_disparity_px = np.roll(self.near_disparity_px, -1, axis=1)
-        self.near_disparity_px[:, -1] = np.nan
-        self.t_s = np.roll(self.t_s, -1)
-        self.t_s[-1] = t_s
-        self.frame_index = np.roll(self.frame_index, -1)
-        self.frame_index[-1] = frame_index
-        self.pose = np.roll(self.pose, -1, axis=0)
-        self.pose[-1] = np.nan
-        self.hom = np.roll(self.hom, -1, axis=0)
-        self.hom[-1] = np.nan
+        self.xy = _shifted(self.xy, 1, new_xy)
+        self.disparity_px = _shifted(self.disparity_px, 1, np.nan)
+        self.sigma_disparity_px = _shifted(self.sigma_disparity_px, 1, np.nan)
+        self.on_edge = _shifted(self.on_edge, 1, False)
+        self.cov_px2 = _shifted(self.cov_px2, 1, np.nan)
+        self.edge_normal = _shifted(self.edge_normal, 1, np.nan)
+        self.near_disparity_px = _shifted(self.near_disparity_px, 1, np.nan)
+        self.t_s = _shifted(self.t_s, 0, t_s)
+        self.frame_index = _shifted(self.frame_index, 0, frame_index)
+        self.pose = _shifted(self.pose, 0, np.nan)
+        self.hom = _shifted(self.hom, 0, np.nan)
 
     def add(self, ids: np.ndarray, xy: np.ndarray) -> None:
         """Start tracks at the current frame."""

@@ -219,8 +219,8 @@ class MotionTracker:
                    & ~win.on_edge[:, c0] & ~win.on_edge[:, -1])
             if sel.sum() < p.min_points:
                 continue
-            obs0 = np.c_[win.xy[sel, c0], win.disparity_px[sel, c0]]
-            obs1 = np.c_[win.xy[sel, -1], cur_d[sel]]
+            obs0 = np.column_stack((win.xy[sel, c0], win.disparity_px[sel, c0]))
+            obs1 = np.column_stack((win.xy[sel, -1], cur_d[sel]))
             res = fit_stereo_motion(obs0, obs1, win.sigma_disparity_px[sel, c0], win.sigma_disparity_px[sel, -1],
                                     self.geom, p.sigma_track_px, self.rng, prior=self._prior,
                                     cov0=win.cov_px2[sel, c0], cov1=win.cov_px2[sel, -1],
@@ -287,7 +287,7 @@ class MotionTracker:
         n = len(win)
         r2 = np.full(n, np.nan)
         dof = np.full(n, 3)
-        cur_obs = np.c_[win.xy[:, -1], win.disparity_px[:, -1]].astype(np.float64)
+        cur_obs = np.column_stack((win.xy[:, -1], win.disparity_px[:, -1])).astype(np.float64)
         pose_cur = win.pose[-1]
         spread = None
         if p.edge_points == "contour" and p.contour_spread_noise:
@@ -299,7 +299,7 @@ class MotionTracker:
             edge = group & (win.on_edge[:, c0] | win.on_edge[:, -1])
             sel = group & ~edge
             if sel.any():
-                obs0 = np.c_[win.xy[sel, c0], win.disparity_px[sel, c0]]
+                obs0 = np.column_stack((win.xy[sel, c0], win.disparity_px[sel, c0]))
                 comps, _, dd = stereo_residuals(R, t, obs0, cur_obs[sel], win.sigma_disparity_px[sel, c0],
                                                 win.sigma_disparity_px[sel, -1], self.geom, p.sigma_track_px,
                                                 win.cov_px2[sel, c0], win.cov_px2[sel, -1])
@@ -348,8 +348,8 @@ class MotionTracker:
         r2 = np.full(d0.shape, np.nan)
         dof = np.full(d0.shape, 2)
         if ok.any():
-            obs0 = np.ascontiguousarray(np.c_[win.xy[sel, c0], d0][ok], np.float64)
-            obs1 = np.ascontiguousarray(np.c_[win.xy[sel, -1], d1][ok], np.float64)
+            obs0 = np.ascontiguousarray(np.column_stack((win.xy[sel, c0], d0))[ok], np.float64)
+            obs1 = np.ascontiguousarray(np.column_stack((win.xy[sel, -1], d1))[ok], np.float64)
             r2[ok], dof[ok] = K.contour_residual_sq(np.ascontiguousarray(R), np.ascontiguousarray(t), obs0, obs1,
                                                     sd[ok], sd[ok], np.ascontiguousarray(win.cov_px2[sel, c0][ok]),
                                                     np.ascontiguousarray(win.cov_px2[sel, -1][ok]),
@@ -439,6 +439,6 @@ class MotionTracker:
             ok = np.isfinite(d) & np.isfinite(px[:, c, 0])
             if not ok.any():
                 continue
-            X = K.backproject(np.c_[px[ok, c], d[ok]].astype(np.float64), g.f_px, g.cx, g.cy, g.fB)
+            X = K.backproject(np.column_stack((px[ok, c], d[ok])).astype(np.float64), g.f_px, g.cx, g.cy, g.fB)
             pts[ok, c] = X @ T[c, :3, :3].T + T[c, :3, 3]
         return TrackHistory(ids.copy(), win.t_s.copy(), px, pts, T)
