@@ -235,10 +235,8 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
     """
     w, n2, nl = cost.shape
     nd = n2 - 2
-    for d in range(n2):
-        for l in range(nl):
-            diag_a[d, l] = INF
-            diag_b[d, l] = INF
+    diag_a[:] = INF
+    diag_b[:] = INF
     for d in range(n2):
         for l in range(nl):
             phi[0, d, l] = min(cost[0, d, l], INF)
@@ -307,11 +305,9 @@ def _backward_decide(d0, cost, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, pref,
     """Backward recurrence ψ′ (kept for three columns only) fused with the per-column decision."""
     w, n2, nl = cost.shape
     nd = n2 - 2
-    for d in range(n2):
-        for l in range(nl):
-            diag_a[d, l] = INF
-            diag_b[d, l] = INF
-            pref[d, l] = INF
+    diag_a[:] = INF
+    diag_b[:] = INF
+    pref[:] = INF
     for x in range(w):
         for l in range(nl):
             right_val[x, l] = INF
