@@ -220,3 +220,19 @@ def window_disparity_range(disp, pts, radius):
             hi[i] = a
             lo[i] = b
     return hi, lo, bad
+
+
+@njit(nogil=True, cache=True)
+def laplacian_difference_mean_abs(img):
+    """Mean over the interior pixels of img (H, W) uint8 (H, W >= 3) of |I * M|, M the
+    Laplacian-difference mask [[1, -2, 1], [-2, 4, -2], [1, -2, 1]] (Immerkær 1996), which
+    cancels smooth structure so that what remains is noise. Exact integer sums."""
+    h, w = img.shape
+    total = 0
+    for y in range(1, h - 1):
+        for x in range(1, w - 1):
+            r = (int(img[y - 1, x - 1]) + int(img[y - 1, x + 1]) + int(img[y + 1, x - 1]) + int(img[y + 1, x + 1])
+                 - 2 * (int(img[y - 1, x]) + int(img[y + 1, x]) + int(img[y, x - 1]) + int(img[y, x + 1]))
+                 + 4 * int(img[y, x]))
+            total += abs(r)
+    return total / ((h - 2) * (w - 2))

@@ -22,31 +22,36 @@ def em_gamma(log_in, log_out, n_iter, gamma0):
 
     log_in, log_out: (N,) float64 log densities of each datum under the inlier Gaussian and the
     outlier uniform. Returns (γ, negative log-likelihood at γ).
+
+    Each datum's two densities are taken once, relative to the larger
+    (a = p_in / max, b = p_out / max: one is 1, the other exp(-|log_in - log_out|), no overflow),
+    so an EM step costs a division per datum: posterior(inlier) = γa / (γa + (1-γ)b).
     """
     n = log_in.shape[0]
+    a = np.empty(n)
+    b = np.empty(n)
+    top = np.empty(n)
+    for i in range(n):
+        e = log_in[i] - log_out[i]
+        r = math.exp(-abs(e))
+        a[i] = 1.0 if e >= 0.0 else r
+        b[i] = r if e >= 0.0 else 1.0
+        top[i] = log_in[i] if e >= 0.0 else log_out[i]
     g = gamma0
     for _ in range(n_iter):
         s = 0.0
-        lr = math.log(1.0 - g) - math.log(g)
+        h = 1.0 - g
         for i in range(n):
-            # posterior of "inlier" = 1 / (1 + exp(b - a)), a = log γ + log_in, b = log(1-γ) + log_out
-            d = lr + log_out[i] - log_in[i]
-            if d > 50.0:
-                continue
-            s += 1.0 / (1.0 + math.exp(d))
+            s += g * a[i] / (g * a[i] + h * b[i])
         g = s / n
         if g < _GAMMA_EPS:
             g = _GAMMA_EPS
         elif g > 1.0 - _GAMMA_EPS:
             g = 1.0 - _GAMMA_EPS
     nll = 0.0
-    lg = math.log(g)
-    l1g = math.log(1.0 - g)
-    for i in range(n):
-        a = lg + log_in[i]
-        b = l1g + log_out[i]
-        m = a if a > b else b
-        nll -= m + math.log(math.exp(a - m) + math.exp(b - m))
+    h = 1.0 - g
+    for i in range(n):  # -log(γ p_in + (1-γ) p_out)
+        nll -= top[i] + math.log(g * a[i] + h * b[i])
     return g, nll
 
 
@@ -533,3 +538,55 @@ def mlesac_rigid(obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out, sampl
             best_t = t
             need = min(samples.shape[0], samples_needed(g, 3, confidence))
     return best_R, best_t, best_g, best_nll, used
+
+
+@njit(nogil=True, cache=True)
+def inlier_posterior(log_in, log_out, gamma):
+    """(N,) posterior γ·p_in / (γ·p_in + (1-γ)·p_out), in the log domain (γ clipped to
+    [1e-6, 1 - 1e-6], the log ratio to ±50)."""
+    g = min(max(gamma, _GAMMA_EPS), 1.0 - _GAMMA_EPS)
+    lg1 = math.log1p(-g)
+    lg = math.log(g)
+    n = log_in.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        d = (lg1 + log_out[i]) - (lg + log_in[i])
+        out[i] = 1.0 / (1.0 + math.exp(min(max(d, -50.0), 50.0)))
+    return out
+
+
+@njit(nogil=True, cache=True)
+def score_rigid(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out, em_iters):
+    """Mixture score of the camera motion (R, t) over all points: (r2 (N,) squared normalised
+    residual, log_in (N,) log inlier density, γ by EM, negative log-likelihood)."""
+    comps, log_norm = stereo_residuals(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB)
+    n = obs0.shape[0]
+    r2 = np.empty(n)
+    log_in = np.empty(n)
+    for i in range(n):
+        r2[i] = comps[i, 0] * comps[i, 0] + comps[i, 1] * comps[i, 1] + comps[i, 2] * comps[i, 2]
+        log_in[i] = log_norm[i] - 0.5 * r2[i]
+    g, nll = em_gamma(log_in, log_out, em_iters, 0.5)
+    return r2, log_in, g, nll
+
+
+@njit(nogil=True, cache=True)
+def refine_rigid(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out, em_iters, refine_iters,
+                 gn_step, min_improvement):
+    """EM-weighted Gauss–Newton of (R, t) on all points: each pass weights the points by their
+    inlier posterior, takes one Gauss–Newton step and keeps it only if the mixture likelihood
+    improves; stops after ``refine_iters`` passes, at the first pass that does not improve, or
+    after one that improves the negative log-likelihood by less than ``min_improvement``.
+    Returns (R, t, r2, log_in, γ, nll) of the kept motion (see ``score_rigid``)."""
+    r2, log_in, g, nll = score_rigid(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out, em_iters)
+    for _ in range(refine_iters):
+        w = inlier_posterior(log_in, log_out, g)
+        R2, t2 = gn_motion(R, t, obs0, obs1, sd0, sd1, cov0, cov1, w, f, cx, cy, fB, 1, gn_step)
+        r2b, lib, gb, nllb = score_rigid(R2, t2, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out, em_iters)
+        if not nllb < nll:
+            break
+        improved = nll - nllb
+        R, t, r2, log_in, g, nll = R2, t2, r2b, lib, gb, nllb
+        if improved < min_improvement:
+            break
+    return R, t, r2, log_in, g, nll

@@ -23,10 +23,11 @@ import cv2
 import numpy as np
 
 from casnav.motion import _mlesac_kernels as K
-from casnav.motion.mlesac import MlesacResult, draw_samples, inlier_posterior, isotropic_cov
+from casnav.motion.mlesac import MlesacResult, draw_samples, isotropic_cov
 from casnav.rig import Rig
 
 _GN_STEP = 1e-6  # finite-difference step of the Gauss–Newton Jacobian (rad, m)
+_MIN_NLL_IMPROVEMENT = 1e-3  # the refinement stops once a pass gains less negative log-likelihood
 
 
 @dataclass(frozen=True)
@@ -131,25 +132,10 @@ def fit_stereo_motion(obs0: np.ndarray, obs1: np.ndarray, sd0: np.ndarray, sd1: 
         nan = np.full(n, np.nan)
         return MlesacResult(None, 0.0, np.inf, nan, nan, log_out, np.zeros(n), np.zeros(n, bool), 3, int(used))
 
-    def score(R, t):
-        comps, log_norm, _ = stereo_residuals(R, t, obs0, obs1, sd0, sd1, geom, sigma_px, cov0, cov1)
-        r2 = np.einsum("ij,ij->i", comps, comps)
-        log_in = log_norm - 0.5 * r2
-        g, nll = K.em_gamma(log_in, log_out, int(em_iterations), 0.5)
-        return r2, log_in, g, nll
-
-    r2, log_in, g, nll = score(R, t)
-    for _ in range(refine_iterations):  # EM-weighted Gauss–Newton on all points
-        w = inlier_posterior(log_in, log_out, g)
-        R2, t2 = K.gn_motion(R, t, obs0, obs1, sd0, sd1, cov0, cov1, w, f, cx, cy, fB, 1, _GN_STEP)
-        r2b, lib, gb, nllb = score(R2, t2)
-        if not nllb < nll:
-            break
-        improved = nll - nllb
-        R, t, r2, log_in, g, nll = R2, t2, r2b, lib, gb, nllb
-        if improved < 1e-3:
-            break
-    post = inlier_posterior(log_in, log_out, g)
+    R, t, r2, log_in, g, nll = K.refine_rigid(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out,
+                                              int(em_iterations), int(refine_iterations), _GN_STEP,
+                                              _MIN_NLL_IMPROVEMENT)
+    post = K.inlier_posterior(log_in, log_out, float(g))
     return MlesacResult((R, t), float(g), float(nll), r2, log_in, log_out, post, post > 0.5, 3, int(used))
 
 

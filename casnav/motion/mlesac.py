@@ -48,9 +48,8 @@ def draw_samples(rng: np.random.Generator, n_points: int, sample_size: int, coun
 
 def inlier_posterior(log_in: np.ndarray, log_out: np.ndarray, gamma: float) -> np.ndarray:
     """(N,) posterior γ·p_in / (γ·p_in + (1-γ)·p_out), computed in the log domain."""
-    g = min(max(gamma, 1e-6), 1 - 1e-6)
-    d = (np.log1p(-g) + log_out) - (np.log(g) + log_in)
-    return 1.0 / (1.0 + np.exp(np.clip(d, -50.0, 50.0)))
+    return K.inlier_posterior(np.ascontiguousarray(log_in, np.float64), np.ascontiguousarray(log_out, np.float64),
+                              float(gamma))
 
 
 def samples_for_confidence(gamma: float, sample_size: int, confidence: float) -> int:

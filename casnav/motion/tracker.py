@@ -36,7 +36,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from casnav.errors import CasnavError
@@ -81,10 +80,7 @@ def image_noise_sigma(gray: np.ndarray) -> float:
     """Image noise 1-sigma, grey levels, of a (H, W) uint8 image by Immerkær's method (1996):
     the mean absolute response to the Laplacian-difference mask, which cancels smooth structure,
     scaled by sqrt(π/2)/6."""
-    img = np.asarray(gray, np.float32)
-    mask = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], np.float32)
-    resp = cv2.filter2D(img, cv2.CV_32F, mask, borderType=cv2.BORDER_REPLICATE)[1:-1, 1:-1]
-    return float(np.sqrt(np.pi / 2.0) / 6.0 * np.mean(np.abs(resp)))
+    return float(np.sqrt(np.pi / 2.0) / 6.0 * KK.laplacian_difference_mean_abs(np.ascontiguousarray(gray, np.uint8)))
 
 
 def texture_disparity_sigma(gray: np.ndarray, pts: np.ndarray, window_px: int, floor_px: float) -> np.ndarray:

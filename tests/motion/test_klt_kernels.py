@@ -77,3 +77,14 @@ def test_edge_normals_point_from_far_to_near():
     np.testing.assert_allclose(near[:2], [5.0, 5.0])
     assert np.all(np.isnan(normal[2]))   # one side only: no contour
     assert near[2] == 1.0
+
+
+def test_laplacian_difference_mean_abs_matches_filter2d():
+    import cv2
+
+    rng = np.random.default_rng(11)
+    mask = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], np.float64)
+    for shape in ((3, 3), (7, 12), (60, 81)):
+        img = rng.integers(0, 256, shape).astype(np.uint8)
+        ref = np.abs(cv2.filter2D(img.astype(np.float64), cv2.CV_64F, mask)[1:-1, 1:-1]).mean()
+        assert KK.laplacian_difference_mean_abs(img) == ref

@@ -195,3 +195,72 @@ def test_contour_residual_matches_reference(rng):
         want = e_n ** 2 / (nrm[i] @ C @ nrm[i]) + (o1[i, 2] - p[2]) ** 2 / (0.09 + (j[2] * 0.3) ** 2)
         assert abs(r2[i] - want) < 1e-5 * max(1.0, want)
     assert np.all(dof == 2)
+
+
+def test_em_gamma_extreme_densities_match_reference(rng):
+    # one side far below the other (no overflow): the posterior saturates, the likelihood stays finite
+    log_in = np.r_[rng.normal(-3, 2, 50), [-900.0, 40.0, -5.0]]
+    log_out = np.r_[np.full(50, -10.0), [-8.0, -700.0, -5.0]]
+    g, nll = K.em_gamma(log_in, log_out, 6, 0.3)
+    gr = 0.3
+    for _ in range(6):
+        post = [1.0 / (1.0 + math.exp(min(max(math.log(1 - gr) + lo - math.log(gr) - li, -700), 700)))
+                for li, lo in zip(log_in, log_out)]
+        gr = min(max(sum(post) / len(post), 1e-6), 1 - 1e-6)
+    nllr = -sum(max(math.log(gr) + li, math.log(1 - gr) + lo)
+                + math.log1p(math.exp(-abs(math.log(gr) + li - math.log(1 - gr) - lo)))
+                for li, lo in zip(log_in, log_out))
+    assert np.isfinite(nll) and abs(g - gr) < 1e-12 and abs(nll - nllr) < 1e-9 * abs(nllr)
+
+
+def test_inlier_posterior_matches_reference(rng):
+    log_in = rng.normal(-4, 30, 200)
+    log_out = np.full(200, -12.0)
+    for g in (1e-9, 0.3, 0.97, 1.0):
+        gc = min(max(g, 1e-6), 1 - 1e-6)
+        d = np.clip(np.log1p(-gc) + log_out - np.log(gc) - log_in, -50, 50)
+        np.testing.assert_allclose(K.inlier_posterior(log_in, log_out, g), 1 / (1 + np.exp(d)), rtol=1e-13)
+
+
+def test_refine_rigid_matches_python_loop(rng):
+    """The EM-weighted Gauss–Newton refinement against the same loop written in Python."""
+    R = rotation(0.01, -0.03, 0.02)
+    t = np.array([0.04, -0.01, -0.25])
+    n = 60
+    X = np.c_[rng.uniform(-3, 3, n), rng.uniform(-1, 1.5, n), rng.uniform(2, 15, n)]
+    o0 = project(X)
+    o1 = project(X @ R.T + t) + rng.normal(0, 0.3, (n, 3))
+    o1[:8, :2] += rng.uniform(5, 15, (8, 2))  # movers
+    sd0 = np.full(n, 0.3)
+    sd1 = np.full(n, 0.3)
+    cov = np.tile([0.25, 0.0, 0.25], (n, 1))
+    log_out = np.full(n, -np.log(320 * 240) - np.log(GEOM.fB / 0.3))
+    g_args = (GEOM.f_px, GEOM.cx, GEOM.cy, GEOM.fB)
+    R0, t0 = rotation(0.0, -0.02, 0.0), np.array([0.0, 0.0, -0.2])  # a rough start
+
+    def score(R, t):
+        comps, log_norm = K.stereo_residuals(R, t, o0, o1, sd0, sd1, cov, cov, *g_args)
+        r2 = np.sum(comps ** 2, axis=1)
+        g, nll = ref_em(log_norm - 0.5 * r2, log_out, 8, 0.5)
+        return r2, log_norm - 0.5 * r2, g, nll
+
+    Rr, tr = R0, t0
+    r2, li, g, nll = score(Rr, tr)
+    for _ in range(5):
+        gc = min(max(g, 1e-6), 1 - 1e-6)
+        w = 1 / (1 + np.exp(np.clip(np.log1p(-gc) + log_out - np.log(gc) - li, -50, 50)))
+        R2, t2 = K.gn_motion(Rr, tr, o0, o1, sd0, sd1, cov, cov, w, *g_args, 1, 1e-6)
+        r2b, lib, gb, nllb = score(R2, t2)
+        if not nllb < nll:
+            break
+        gain = nll - nllb
+        Rr, tr, r2, li, g, nll = R2, t2, r2b, lib, gb, nllb
+        if gain < 1e-3:
+            break
+    Rk, tk, r2k, lik, gk, nllk = K.refine_rigid(R0, t0, o0, o1, sd0, sd1, cov, cov, *g_args, log_out, 8, 5,
+                                                1e-6, 1e-3)
+    np.testing.assert_allclose(Rk, Rr, atol=1e-9)
+    np.testing.assert_allclose(tk, tr, atol=1e-9)
+    np.testing.assert_allclose(r2k, r2, rtol=1e-8, atol=1e-9)
+    assert abs(gk - g) < 1e-9 and abs(nllk - nll) < 1e-7 * abs(nll)
+    assert np.allclose(Rk, R, atol=5e-3) and np.allclose(tk, t, atol=0.05)  # and it converged
