@@ -275,7 +275,9 @@ def mlesac_homography(src, dst, cov, log_out, samples, confidence, em_iters, min
 # ------------------------------------------------------------------------------ stereo 6-DOF
 @njit(nogil=True, cache=True)
 def exp_so3(w0, w1, w2):
-    """(3, 3) rotation of the axis-angle vector (w0, w1, w2), rad (Rodrigues)."""
+    """(3, 3) rotation of the axis-angle vector (w0, w1, w2), rad (Rodrigues:
+    I + sin θ K + (1 - cos θ) K², K the cross-product matrix of the unit axis; I + [w]× below
+    θ = 1e-12)."""
     th = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     R = np.eye(3)
     if th < 1e-12:
@@ -291,15 +293,81 @@ def exp_so3(w0, w1, w2):
     k2 = w2 / th
     s = math.sin(th)
     c = 1.0 - math.cos(th)
-    Kx = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
-    return R + s * Kx + c * (Kx @ Kx)
+    # K² = k kᵀ - I for a unit k
+    R[0, 0] = 1.0 + c * (k0 * k0 - 1.0)
+    R[1, 1] = 1.0 + c * (k1 * k1 - 1.0)
+    R[2, 2] = 1.0 + c * (k2 * k2 - 1.0)
+    R[0, 1] = -s * k2 + c * k0 * k1
+    R[1, 0] = s * k2 + c * k0 * k1
+    R[0, 2] = s * k1 + c * k0 * k2
+    R[2, 0] = -s * k1 + c * k0 * k2
+    R[1, 2] = -s * k0 + c * k1 * k2
+    R[2, 1] = s * k0 + c * k1 * k2
+    return R
 
 
 @njit(nogil=True, cache=True)
 def perturb_motion(R, t, d):
     """Left perturbation of X1 = R X0 + t by d (6,): X1 = exp([d0:3]) (R X0 + t) + d3:6."""
     dR = exp_so3(d[0], d[1], d[2])
-    return dR @ R, dR @ t + d[3:]
+    R2 = np.empty((3, 3))
+    t2 = np.empty(3)
+    for i in range(3):
+        for j in range(3):
+            R2[i, j] = dR[i, 0] * R[0, j] + dR[i, 1] * R[1, j] + dR[i, 2] * R[2, j]
+        t2[i] = dR[i, 0] * t[0] + dR[i, 1] * t[1] + dR[i, 2] * t[2] + d[3 + i]
+    return R2, t2
+
+
+@njit(nogil=True, cache=True)
+def _whitened_into(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, out):
+    """The normalised components of ``stereo_residuals`` (same arithmetic, no log-normaliser)
+    written into out (N, 3)."""
+    for i in range(obs0.shape[0]):
+        u, v, dp, ju, jv, jd, ok = predict_point(R, t, obs0[i, 0], obs0[i, 1], obs0[i, 2], f, cx, cy, fB)
+        if not ok:
+            out[i, 0] = 1e3
+            out[i, 1] = 1e3
+            out[i, 2] = 0.0
+            continue
+        s0 = sd0[i] * sd0[i]
+        cxx = cov0[i, 0] + cov1[i, 0] + ju * ju * s0
+        cxy = cov0[i, 1] + cov1[i, 1] + ju * jv * s0
+        cyy = cov0[i, 2] + cov1[i, 2] + jv * jv * s0
+        w1, w2, _ = whiten2(obs1[i, 0] - u, obs1[i, 1] - v, cxx, cxy, cyy)
+        out[i, 0] = w1
+        out[i, 1] = w2
+        d1 = obs1[i, 2]
+        if d1 == d1:  # not NaN
+            out[i, 2] = (d1 - dp) / math.sqrt(sd1[i] ** 2 + (jd * sd0[i]) ** 2)
+        else:
+            out[i, 2] = 0.0
+
+
+@njit(nogil=True, cache=True)
+def _solve_spd6(A, b, x):
+    """x = A⁻¹ b for a symmetric positive definite (6, 6) A, by Cholesky (A is overwritten)."""
+    for j in range(6):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        d = math.sqrt(s) if s > 0.0 else 1e-300
+        A[j, j] = d
+        for i in range(j + 1, 6):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    for i in range(6):  # L y = b
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * x[k]
+        x[i] = s / A[i, i]
+    for i in range(5, -1, -1):  # Lᵀ x = y
+        s = x[i]
+        for k in range(i + 1, 6):
+            s -= A[k, i] * x[k]
+        x[i] = s / A[i, i]
 
 
 @njit(nogil=True, cache=True)
@@ -308,34 +376,47 @@ def gn_motion(R, t, obs0, obs1, sd0, sd1, cov0, cov1, w, f, cx, cy, fB, iters, s
 
     w: (N,) weights ≥ 0. Jacobian by forward differences of size ``step`` (rad, m); a small
     Levenberg damping keeps minimal (3-point) problems solvable. Returns the refined (R, t).
+    The normal equations are accumulated point by point (no (3N, 6) Jacobian is formed).
     """
     n = obs0.shape[0]
-    sw = np.sqrt(w)
-    J = np.empty((3 * n, 6))
-    r = np.empty(3 * n)
+    c0 = np.empty((n, 3))
+    cj = np.empty((6, n, 3))
+    A = np.empty((6, 6))
+    b = np.empty(6)
     d = np.zeros(6)
+    delta = np.empty(6)
+    jrow = np.empty(6)
     for _ in range(iters):
-        c0, _ = stereo_residuals(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB)
-        for i in range(n):
-            for k in range(3):
-                r[3 * i + k] = sw[i] * c0[i, k]
+        _whitened_into(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, c0)
         for j in range(6):
             d[:] = 0.0
             d[j] = step
             Rj, tj = perturb_motion(R, t, d)
-            cj, _ = stereo_residuals(Rj, tj, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB)
-            for i in range(n):
-                for k in range(3):
-                    J[3 * i + k, j] = sw[i] * (cj[i, k] - c0[i, k]) / step
-        A = J.T @ J
+            _whitened_into(Rj, tj, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, cj[j])
+        A[:, :] = 0.0
+        b[:] = 0.0
+        for i in range(n):
+            wi = w[i]
+            if wi == 0.0:
+                continue
+            for k in range(3):
+                for j in range(6):
+                    jrow[j] = (cj[j, i, k] - c0[i, k]) / step
+                for j in range(6):
+                    b[j] += wi * jrow[j] * c0[i, k]
+                    for m in range(j + 1):
+                        A[j, m] += wi * jrow[j] * jrow[m]
         tr = 0.0
         for j in range(6):
             tr += A[j, j]
         lam = 1e-6 * tr / 6.0 + 1e-12
         for j in range(6):
             A[j, j] += lam
-        b = J.T @ r
-        delta = -np.linalg.solve(A, b)
+            for m in range(j + 1, 6):
+                A[j, m] = A[m, j]
+        _solve_spd6(A, b, delta)
+        for j in range(6):
+            delta[j] = -delta[j]
         R, t = perturb_motion(R, t, delta)
         mx = 0.0
         for j in range(6):
