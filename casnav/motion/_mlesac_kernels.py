@@ -324,24 +324,9 @@ def _whitened_into(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, out):
     """The normalised components of ``stereo_residuals`` (same arithmetic, no log-normaliser)
     written into out (N, 3)."""
     for i in range(obs0.shape[0]):
-        u, v, dp, ju, jv, jd, ok = predict_point(R, t, obs0[i, 0], obs0[i, 1], obs0[i, 2], f, cx, cy, fB)
-        if not ok:
-            out[i, 0] = 1e3
-            out[i, 1] = 1e3
-            out[i, 2] = 0.0
-            continue
-        s0 = sd0[i] * sd0[i]
-        cxx = cov0[i, 0] + cov1[i, 0] + ju * ju * s0
-        cxy = cov0[i, 1] + cov1[i, 1] + ju * jv * s0
-        cyy = cov0[i, 2] + cov1[i, 2] + jv * jv * s0
-        w1, w2, _ = whiten2(obs1[i, 0] - u, obs1[i, 1] - v, cxx, cxy, cyy)
-        out[i, 0] = w1
-        out[i, 1] = w2
-        d1 = obs1[i, 2]
-        if d1 == d1:  # not NaN
-            out[i, 2] = (d1 - dp) / math.sqrt(sd1[i] ** 2 + (jd * sd0[i]) ** 2)
-        else:
-            out[i, 2] = 0.0
+        out[i, 0], out[i, 1], out[i, 2], _ = _stereo_point(
+            R, t, obs0[i, 0], obs0[i, 1], obs0[i, 2], obs1[i, 0], obs1[i, 1], obs1[i, 2], sd0[i], sd1[i],
+            cov0[i, 0] + cov1[i, 0], cov0[i, 1] + cov1[i, 1], cov0[i, 2] + cov1[i, 2], f, cx, cy, fB)
 
 
 @njit(nogil=True, cache=True)
@@ -464,6 +449,37 @@ def predict_point(R, t, x0, y0, d0, f, cx, cy, fB):
     return f * X / Z + cx, f * Y / Z + cy, fB / Z, ju, jv, jd, True
 
 
+@njit(nogil=True, cache=True, inline="always")
+def _stereo_point(R, t, x0, y0, d0, x1, y1, d1, sd0, sd1, kxx, kxy, kyy, f, cx, cy, fB):
+    """One point of ``stereo_residuals``: (w1, w2, w3, log_norm); (kxx, kxy, kyy) = cov0 + cov1."""
+    l2pi = 0.5 * math.log(2.0 * math.pi)
+    u, v, dp, ju, jv, jd, ok = predict_point(R, t, x0, y0, d0, f, cx, cy, fB)
+    if not ok:
+        return 1e3, 1e3, 0.0, -2.0 * l2pi
+    s0 = sd0 * sd0
+    w1, w2, ld = whiten2(x1 - u, y1 - v, kxx + ju * ju * s0, kxy + ju * jv * s0, kyy + jv * jv * s0)
+    ln = -2.0 * l2pi - 0.5 * ld
+    if d1 == d1:  # not NaN
+        sd2 = sd1 ** 2 + (jd * sd0) ** 2
+        return w1, w2, (d1 - dp) / math.sqrt(sd2), ln + (-l2pi - 0.5 * math.log(sd2))
+    return w1, w2, 0.0, ln
+
+
+@njit(nogil=True, cache=True, inline="always")
+def _contour_point(R, t, x0, y0, d0, x1, y1, d1, sd0, sd1, kxx, kxy, kyy, nx, ny, f, cx, cy, fB):
+    """One point of ``contour_residual_sq``: (r², dof); (kxx, kxy, kyy) = cov0 + cov1."""
+    u, v, dp, ju, jv, jd, ok = predict_point(R, t, x0, y0, d0, f, cx, cy, fB)
+    if not ok:
+        return 1e6, 1
+    s0 = sd0 * sd0
+    var = nx * nx * (kxx + ju * ju * s0) + 2.0 * nx * ny * (kxy + ju * jv * s0) + ny * ny * (kyy + jv * jv * s0)
+    e = nx * (x1 - u) + ny * (y1 - v)
+    r2 = e * e / var
+    if d1 == d1:
+        return r2 + (d1 - dp) ** 2 / (sd1 ** 2 + (jd * sd0) ** 2), 2
+    return r2, 1
+
+
 @njit(nogil=True, cache=True)
 def stereo_residuals(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB):
     """Normalised residuals of points under the camera motion X1 = R X0 + t.
@@ -483,31 +499,10 @@ def stereo_residuals(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB):
     n = obs0.shape[0]
     comps = np.empty((n, 3))
     log_norm = np.empty(n)
-    l2pi = 0.5 * math.log(2.0 * math.pi)
     for i in range(n):
-        u, v, dp, ju, jv, jd, ok = predict_point(R, t, obs0[i, 0], obs0[i, 1], obs0[i, 2], f, cx, cy, fB)
-        if not ok:
-            comps[i, 0] = 1e3
-            comps[i, 1] = 1e3
-            comps[i, 2] = 0.0
-            log_norm[i] = -2.0 * l2pi
-            continue
-        s0 = sd0[i] * sd0[i]
-        cxx = cov0[i, 0] + cov1[i, 0] + ju * ju * s0
-        cxy = cov0[i, 1] + cov1[i, 1] + ju * jv * s0
-        cyy = cov0[i, 2] + cov1[i, 2] + jv * jv * s0
-        w1, w2, ld = whiten2(obs1[i, 0] - u, obs1[i, 1] - v, cxx, cxy, cyy)
-        comps[i, 0] = w1
-        comps[i, 1] = w2
-        ln = -2.0 * l2pi - 0.5 * ld
-        d1 = obs1[i, 2]
-        if d1 == d1:  # not NaN
-            sd2 = sd1[i] ** 2 + (jd * sd0[i]) ** 2
-            comps[i, 2] = (d1 - dp) / math.sqrt(sd2)
-            ln += -l2pi - 0.5 * math.log(sd2)
-        else:
-            comps[i, 2] = 0.0
-        log_norm[i] = ln
+        comps[i, 0], comps[i, 1], comps[i, 2], log_norm[i] = _stereo_point(
+            R, t, obs0[i, 0], obs0[i, 1], obs0[i, 2], obs1[i, 0], obs1[i, 1], obs1[i, 2], sd0[i], sd1[i],
+            cov0[i, 0] + cov1[i, 0], cov0[i, 1] + cov1[i, 1], cov0[i, 2] + cov1[i, 2], f, cx, cy, fB)
     return comps, log_norm
 
 
@@ -526,26 +521,9 @@ def contour_residual_sq(R, t, obs0, obs1, sd0, sd1, cov0, cov1, normal, f, cx, c
     r2 = np.empty(n)
     dof = np.empty(n, np.int64)
     for i in range(n):
-        u, v, dp, ju, jv, jd, ok = predict_point(R, t, obs0[i, 0], obs0[i, 1], obs0[i, 2], f, cx, cy, fB)
-        if not ok:
-            r2[i] = 1e6
-            dof[i] = 1
-            continue
-        nx = normal[i, 0]
-        ny = normal[i, 1]
-        s0 = sd0[i] * sd0[i]
-        cxx = cov0[i, 0] + cov1[i, 0] + ju * ju * s0
-        cxy = cov0[i, 1] + cov1[i, 1] + ju * jv * s0
-        cyy = cov0[i, 2] + cov1[i, 2] + jv * jv * s0
-        var = nx * nx * cxx + 2.0 * nx * ny * cxy + ny * ny * cyy
-        e = nx * (obs1[i, 0] - u) + ny * (obs1[i, 1] - v)
-        r2[i] = e * e / var
-        dof[i] = 1
-        d1 = obs1[i, 2]
-        if d1 == d1:
-            sd2 = sd1[i] ** 2 + (jd * sd0[i]) ** 2
-            r2[i] += (d1 - dp) ** 2 / sd2
-            dof[i] = 2
+        r2[i], dof[i] = _contour_point(R, t, obs0[i, 0], obs0[i, 1], obs0[i, 2], obs1[i, 0], obs1[i, 1], obs1[i, 2],
+                                       sd0[i], sd1[i], cov0[i, 0] + cov1[i, 0], cov0[i, 1] + cov1[i, 1],
+                                       cov0[i, 2] + cov1[i, 2], normal[i, 0], normal[i, 1], f, cx, cy, fB)
     return r2, dof
 
 
@@ -671,3 +649,61 @@ def refine_rigid(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out,
         if improved < min_improvement:
             break
     return R, t, r2, log_in, g, nll
+
+
+@njit(nogil=True, cache=True)
+def judge_tracks(T, ref, xy, disp, sigma_d, cov, on_edge, edge_normal, near_disp, spread, contour,
+                 contour_disparity, sigma_default, f, cx, cy, fB):
+    """Squared normalised residual of every track against the camera motion from its reference
+    window column to the current (last) one.
+
+    T: (W, 4, 4) transforms X_cur = T[c] X_c. ref: (N,) int64 reference column, -1 = not judged.
+    xy: (N, W, 2) px; disp, sigma_d, near_disp: (N, W) px; cov: (N, W, 3) px²; on_edge: (N, W)
+    bool; edge_normal: (N, W, 2); spread: (N,) near-side disparity spread px (used when it has N
+    entries, else ignored).
+    A track on a depth edge at its reference or now is judged by ``contour_residual_sq`` when
+    ``contour`` (near-side disparity, normal of the current frame or else the reference's; the
+    current disparity only with ``contour_disparity``; disparity sigma max(sigma_default,
+    spread)), NaN otherwise; other tracks by ``stereo_residuals``.
+    Returns r2 (N,) float64 (NaN = not judged) and dof (N,) int64.
+    """
+    n = ref.shape[0]
+    last = xy.shape[1] - 1
+    r2 = np.full(n, np.nan)
+    dof = np.full(n, 3, np.int64)
+    use_spread = spread.shape[0] == n
+    for i in range(n):
+        c = ref[i]
+        if c < 0:
+            continue
+        R = T[c, :3, :3]
+        t = T[c, :3, 3]
+        kxx = cov[i, c, 0] + cov[i, last, 0]
+        kxy = cov[i, c, 1] + cov[i, last, 1]
+        kyy = cov[i, c, 2] + cov[i, last, 2]
+        if not (on_edge[i, c] or on_edge[i, last]):
+            w1, w2, w3, _ = _stereo_point(R, t, xy[i, c, 0], xy[i, c, 1], disp[i, c], xy[i, last, 0], xy[i, last, 1],
+                                          disp[i, last], sigma_d[i, c], sigma_d[i, last], kxx, kxy, kyy, f, cx, cy, fB)
+            r2[i] = w1 * w1 + w2 * w2 + w3 * w3
+            dof[i] = 3 if disp[i, last] == disp[i, last] else 2
+            continue
+        if not contour:
+            continue
+        dof[i] = 2
+        nx = edge_normal[i, last, 0]
+        ny = edge_normal[i, last, 1]
+        if not nx == nx:
+            nx = edge_normal[i, c, 0]
+            ny = edge_normal[i, c, 1]
+        d0 = near_disp[i, c] if on_edge[i, c] else disp[i, c]
+        d1 = np.nan
+        if contour_disparity:
+            d1 = near_disp[i, last] if on_edge[i, last] else disp[i, last]
+        if not (nx == nx and d0 == d0):
+            continue
+        sd = sigma_default
+        if use_spread and spread[i] > sd:
+            sd = spread[i]
+        r2[i], dof[i] = _contour_point(R, t, xy[i, c, 0], xy[i, c, 1], d0, xy[i, last, 0], xy[i, last, 1], d1,
+                                       sd, sd, kxx, kxy, kyy, nx, ny, f, cx, cy, fB)
+    return r2, dof

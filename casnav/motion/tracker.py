@@ -41,7 +41,7 @@ import numpy as np
 from casnav.errors import CasnavError
 from casnav.motion import _mlesac_kernels as K
 from casnav.motion import _klt_kernels as KK
-from casnav.motion.egomotion import StereoGeometry, fit_stereo_motion, invert, stereo_residuals, to_matrix
+from casnav.motion.egomotion import StereoGeometry, fit_stereo_motion, invert, to_matrix
 from casnav.motion.evidence import TrackEvidence
 from casnav.motion.klt import KLTTracker, on_depth_edge, sample_disparity
 from casnav.motion.mlesac import fit_homography
@@ -277,33 +277,31 @@ class MotionTracker:
         return np.isfinite(win.xy[:, :-1, 0]) & depth_ok & np.isfinite(win.pose[:-1, 0, 0])[None, :]
 
     def _residuals_from(self, ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(r2 (N,), dof (N,)) of each track judged from window column ref[i] (-1 = not judged)."""
+        """(r2 (N,), dof (N,)) of each track judged from window column ref[i] (-1 = not judged):
+        ``stereo_residuals`` under the camera motion from that column to now; a track on a depth
+        edge then or now ("contour" mode) by ``contour_residual_sq`` with the near side's disparity
+        (sigma at least its spread over the window, ``contour_spread_noise``), the normal of the
+        current frame (else the reference's), and the current disparity only with
+        ``contour_disparity``; NaN without a normal or a near-side disparity. One kernel call
+        (``judge_tracks``)."""
         win = self.window
         p = self.params
         n = len(win)
-        r2 = np.full(n, np.nan)
-        dof = np.full(n, 3)
-        cur_obs = np.column_stack((win.xy[:, -1], win.disparity_px[:, -1])).astype(np.float64)
-        pose_cur = win.pose[-1]
-        spread = None
-        if p.edge_points == "contour" and p.contour_spread_noise:
-            spread = self._near_disparity_spread()
+        if n == 0 or not (ref >= 0).any():
+            return np.full(n, np.nan), np.full(n, 3)
+        T = np.full((win.W, 4, 4), np.nan)
         for c0 in np.unique(ref[ref >= 0]):
-            T = pose_cur @ invert(win.pose[c0])
-            R, t = T[:3, :3], T[:3, 3]
-            group = ref == c0
-            edge = group & (win.on_edge[:, c0] | win.on_edge[:, -1])
-            sel = group & ~edge
-            if sel.any():
-                obs0 = np.column_stack((win.xy[sel, c0], win.disparity_px[sel, c0]))
-                comps, _, dd = stereo_residuals(R, t, obs0, cur_obs[sel], win.sigma_disparity_px[sel, c0],
-                                                win.sigma_disparity_px[sel, -1], self.geom, p.sigma_track_px,
-                                                win.cov_px2[sel, c0], win.cov_px2[sel, -1])
-                r2[sel] = np.einsum("ij,ij->i", comps, comps)
-                dof[sel] = dd
-            if edge.any() and p.edge_points == "contour":
-                r2[edge], dof[edge] = self._contour_residuals(edge, c0, R, t, None if spread is None else spread[edge])
-        return r2, dof
+            T[c0] = win.pose[-1] @ invert(win.pose[c0])
+        contour = p.edge_points == "contour"
+        spread = self._near_disparity_spread() if contour and p.contour_spread_noise else np.zeros(0)
+        g = self.geom
+        f64 = np.float64
+        return K.judge_tracks(T, np.ascontiguousarray(ref, np.int64), np.ascontiguousarray(win.xy, f64),
+                              np.ascontiguousarray(win.disparity_px, f64),
+                              np.ascontiguousarray(win.sigma_disparity_px, f64), np.ascontiguousarray(win.cov_px2, f64),
+                              np.ascontiguousarray(win.on_edge), np.ascontiguousarray(win.edge_normal, f64),
+                              np.ascontiguousarray(win.near_disparity_px, f64), np.ascontiguousarray(spread, f64),
+                              contour, bool(p.contour_disparity), float(p.sigma_disparity_px), g.f_px, g.cx, g.cy, g.fB)
 
     def _near_disparity_spread(self) -> np.ndarray:
         """(N,) standard deviation over the window of each track's near-side disparity (its own
@@ -316,42 +314,6 @@ class MotionTracker:
         mean = filled.sum(axis=1) / np.maximum(n, 1)
         dev = np.where(ok, hist - mean[:, None], 0.0)
         return np.sqrt((dev * dev).sum(axis=1) / np.maximum(n, 1))
-
-    def _contour_residuals(self, sel: np.ndarray, c0: int, R: np.ndarray, t: np.ndarray,
-                           spread: np.ndarray | None = None):
-        """Residuals of tracks on an occluding contour (at the reference or the current frame):
-        near-surface disparity, image residual across the contour only (see
-        ``contour_residual_sq``). Tracks with no contour normal in either frame get NaN.
-        spread: (sel.sum(),) their near-side disparity spread over the window, px
-        (``_near_disparity_spread``), used as the least disparity sigma; None = not used."""
-        win = self.window
-        p = self.params
-        g = self.geom
-
-        def near(c):
-            return np.where(win.on_edge[sel, c], win.near_disparity_px[sel, c], win.disparity_px[sel, c])
-
-        normal = np.where(np.isfinite(win.edge_normal[sel, -1, :1]), win.edge_normal[sel, -1], win.edge_normal[sel, c0])
-        d0, d1 = near(c0), near(-1)
-        if not p.contour_disparity:  # the near side in a KLT window is no fixed world point: its disparity jumps
-            d1 = np.full(d1.shape, np.nan)
-        # the near side inside the window changes as the window slides along the outline: its
-        # disparity's spread over the window (when larger than the matcher's sigma) is its noise
-        sd = np.full(d0.shape, p.sigma_disparity_px)
-        if spread is not None:
-            sd = np.fmax(sd, spread)
-        ok = np.isfinite(normal[:, 0]) & np.isfinite(d0)
-        r2 = np.full(d0.shape, np.nan)
-        dof = np.full(d0.shape, 2)
-        if ok.any():
-            obs0 = np.ascontiguousarray(np.column_stack((win.xy[sel, c0], d0))[ok], np.float64)
-            obs1 = np.ascontiguousarray(np.column_stack((win.xy[sel, -1], d1))[ok], np.float64)
-            r2[ok], dof[ok] = K.contour_residual_sq(np.ascontiguousarray(R), np.ascontiguousarray(t), obs0, obs1,
-                                                    sd[ok], sd[ok], np.ascontiguousarray(win.cov_px2[sel, c0][ok]),
-                                                    np.ascontiguousarray(win.cov_px2[sel, -1][ok]),
-                                                    np.ascontiguousarray(normal[ok], np.float64),
-                                                    g.f_px, g.cx, g.cy, g.fB)
-        return r2, dof
 
     def _judge_homography(self) -> _Fit:
         """The paper's model: MLESAC homography from the oldest window frame with enough tracks to

@@ -264,3 +264,60 @@ def test_refine_rigid_matches_python_loop(rng):
     np.testing.assert_allclose(r2k, r2, rtol=1e-8, atol=1e-9)
     assert abs(gk - g) < 1e-9 and abs(nllk - nll) < 1e-7 * abs(nll)
     assert np.allclose(Rk, R, atol=5e-3) and np.allclose(tk, t, atol=0.05)  # and it converged
+
+
+def ref_judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, spread, contour, contour_disp, sd_default):
+    """Track by track, with the (reference-checked) stereo and contour residual kernels."""
+    g = (GEOM.f_px, GEOM.cx, GEOM.cy, GEOM.fB)
+    n = len(ref)
+    r2, dof = np.full(n, np.nan), np.full(n, 3)
+    for i, c in enumerate(ref):
+        if c < 0:
+            continue
+        R, t = T[c, :3, :3].copy(), T[c, :3, 3].copy()
+        c0, c1 = cov[i, c][None].copy(), cov[i, -1][None].copy()
+        if not (edge[i, c] or edge[i, -1]):
+            o0 = np.array([[*xy[i, c], disp[i, c]]])
+            o1 = np.array([[*xy[i, -1], disp[i, -1]]])
+            comps, _ = K.stereo_residuals(R, t, o0, o1, sig[i, c:c + 1].copy(), sig[i, -1:].copy(), c0, c1, *g)
+            r2[i], dof[i] = np.sum(comps ** 2), 3 if np.isfinite(disp[i, -1]) else 2
+        elif contour:
+            dof[i] = 2
+            nrm = normal[i, -1] if np.isfinite(normal[i, -1, 0]) else normal[i, c]
+            d0 = near[i, c] if edge[i, c] else disp[i, c]
+            d1 = (near[i, -1] if edge[i, -1] else disp[i, -1]) if contour_disp else np.nan
+            if np.isfinite(nrm[0]) and np.isfinite(d0):
+                sd = np.array([max(sd_default, spread[i]) if len(spread) else sd_default])
+                rr, dd = K.contour_residual_sq(R, t, np.array([[*xy[i, c], d0]]), np.array([[*xy[i, -1], d1]]), sd, sd,
+                                               c0, c1, nrm[None].copy(), *g)
+                r2[i], dof[i] = rr[0], dd[0]
+    return r2, dof
+
+
+def test_judge_tracks_matches_per_track_reference(rng):
+    n, W = 80, 5
+    T = np.full((W, 4, 4), np.nan)
+    for c in range(W - 1):
+        T[c] = np.eye(4)
+        T[c, :3, :3] = rotation(*rng.normal(0, 0.02, 3))
+        T[c, :3, 3] = rng.normal(0, 0.1, 3)
+    X = np.c_[rng.uniform(-3, 3, n), rng.uniform(-1, 1.5, n), rng.uniform(2, 20, n)]
+    obs = np.stack([project(X) + rng.normal(0, 0.5, (n, 3)) for _ in range(W)], axis=1)
+    xy, disp = obs[..., :2].copy(), obs[..., 2].copy()
+    disp[rng.random((n, W)) < 0.1] = np.nan
+    sig = rng.uniform(0.15, 0.5, (n, W))
+    cov = np.tile([0.3, 0.05, 0.2], (n, W, 1)) * rng.uniform(0.5, 2, (n, W, 1))
+    edge = rng.random((n, W)) < 0.3
+    ang = rng.uniform(0, 2 * np.pi, (n, W))
+    normal = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+    normal[rng.random((n, W)) < 0.2] = np.nan
+    near = disp + rng.uniform(0, 2, (n, W))
+    ref = rng.integers(-1, W - 1, n)
+    spread = rng.uniform(0, 0.8, n)
+    g = (GEOM.f_px, GEOM.cx, GEOM.cy, GEOM.fB)
+    for contour, cdisp, sp in ((True, False, spread), (True, True, np.zeros(0)), (False, False, spread)):
+        got = K.judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, sp, contour, cdisp, 0.35, *g)
+        want = ref_judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, sp, contour, cdisp, 0.35)
+        np.testing.assert_array_equal(got[1], want[1])
+        np.testing.assert_allclose(got[0], want[0], rtol=1e-12)
+        assert np.isfinite(got[0]).sum() > n // 3  # the case mix judges many tracks
