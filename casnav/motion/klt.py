@@ -154,13 +154,14 @@ class KLTTracker:
         p = self.p
         if self._prev is not None and len(win):
             p0 = np.ascontiguousarray(win.current_px.reshape(-1, 1, 2))
-            p1, st1 = self._lk(self._prev, gray, p0)
-            p0r, st2 = self._lk(gray, self._prev, p1)
-            fb = np.linalg.norm((p0r - p0).reshape(-1, 2), axis=1)
+            p1, ok = self._lk(self._prev, gray, p0)
             q = p1.reshape(-1, 2)
             b = p.border_px
-            ok = (st1 & st2 & (fb < p.fb_max_error_px) & (q[:, 0] >= b) & (q[:, 1] >= b)
-                  & (q[:, 0] < w - 1 - b) & (q[:, 1] < h - 1 - b))
+            ok &= (q[:, 0] >= b) & (q[:, 1] >= b) & (q[:, 0] < w - 1 - b) & (q[:, 1] < h - 1 - b)
+            if ok.any():  # forward-backward check of the tracks still alive (LK tracks each point alone)
+                p0r, st2 = self._lk(gray, self._prev, np.ascontiguousarray(p1[ok]))
+                fb = np.linalg.norm((p0r - p0[ok]).reshape(-1, 2), axis=1)
+                ok[ok] = st2 & (fb < p.fb_max_error_px)
             win.keep(ok)
             win.advance(q[ok], t_s, self._frames)
         else:
