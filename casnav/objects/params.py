@@ -84,3 +84,14 @@ class ObjectParams:
 
     # --- approaching / ranking -------------------------------------------------------------------
     approach_speed_mps: float = 0.3       # closing speed above which an object is "approaching"
+
+    # --- range rate from image expansion (looming) -----------------------------------------------
+    expansion_frames: int = 5             # the object's points are compared with their positions up
+                                          # to this many frames back (the motion window's span);
+                                          # 0 = range rate from the measured ranges only
+    expansion_min_pair_px: float = 6.0    # point pairs closer than this then are not used (their
+                                          # distance ratio is dominated by the tracking noise), px
+    expansion_track_sigma_px: float = 0.5  # 1-sigma tracking noise of one point position, px (the
+                                          # least spread of a pair's distance ratio)
+    expansion_max_points: int = 40        # at most this many of an object's points (evenly spaced)
+                                          # form the pairs (cost ∝ points²; 40 = 780 pairs)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from casnav.objects.boxes import BoxFit, box_gap_px, find_objects, fits_largest_object
+from casnav.objects.expansion import PointHistory, expansion_ratio, range_rate_from_expansion
 from casnav.objects.mask import grow_object_mask, ground_like, mask_box, object_window
 from casnav.objects.params import ObjectParams
 from casnav.objects.ranking import rank_objects
@@ -63,12 +64,16 @@ class ObjectTracker:
         """Forget every track (ids restart at 1) and reseed the RANSAC."""
         self.tracker.reset()
         self.rng = np.random.default_rng(self.seed)
+        self.history = PointHistory(self.params.expansion_frames)
         self._last_moving: dict[int, int] = {}  # track id -> last frame it was flagged moving
         self._frame = 0
 
     # ------------------------------------------------------------------ per frame
-    def detect(self, motion: MotionEstimate, depth: DepthMap) -> tuple[list[Detection], np.ndarray]:
-        """This frame's object detections and the mask labelled 1..n by detection index + 1."""
+    def detect(self, motion: MotionEstimate, depth: DepthMap,
+               t_s: float | None = None) -> tuple[list[Detection], np.ndarray]:
+        """This frame's object detections and the mask labelled 1..n by detection index + 1.
+        ``t_s``: the frame's time, s; with it (and the points of earlier frames in ``history``)
+        each detection carries its range rate from the image expansion of its points."""
         p = self.params
         h, w = depth.depth_m.shape
         labels = np.zeros((h, w), np.uint16)
@@ -76,6 +81,8 @@ class ObjectTracker:
         pts = np.asarray(motion.points_px, np.float64).reshape(-1, 2)[moving]
         z = point_depths(motion, depth)[moving]
         prob = np.asarray(motion.moving_prob, np.float64)[moving]
+        ids = np.asarray(motion.track_ids, np.int64).reshape(-1)
+        ids = ids[moving] if ids.shape == moving.shape else None
         fits = find_objects(pts, z, self.rig.f_px, p, self.rng, baseline_m=self.rig.baseline_m,
                             sigma_disparity_px=self._point_disparity_sigma(depth, pts))
         if not fits:
@@ -127,9 +134,29 @@ class ObjectTracker:
             box = (max(0.0, box[0]), max(0.0, box[1]), min(float(w), box[2]), min(float(h), box[3]))
             u, v = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
             sigma_z = zobj ** 2 * p.disparity_sigma_px / (self.rig.f_px * self.rig.baseline_m)
-            dets.append(Detection(box, zobj, self.tracker.backproject(u, v, zobj), sigma_z,
-                                  float(np.clip(np.mean(prob[idx]), 0.0, 1.0))))
+            pos = self.tracker.backproject(u, v, zobj)
+            rate = None
+            if t_s is not None and ids is not None:
+                rate = self._expansion_rate(ids[idx], seeds, float(np.linalg.norm(pos)), t_s)
+            dets.append(Detection(box, zobj, pos, sigma_z, float(np.clip(np.mean(prob[idx]), 0.0, 1.0)),
+                                  *(rate if rate is not None else (None, None))))
         return dets, labels
+
+    def _expansion_rate(self, ids: np.ndarray, pts: np.ndarray, range_m: float, t_s: float):
+        """(range rate m/s, 1-sigma) of an object from the expansion of its points ``pts`` (K, 2)
+        px (track ids ``ids``) since the oldest stored frame holding at least 3 of them, or None."""
+        old = self.history.oldest_with(ids, 3)
+        if old is None or not t_s > old[0]:
+            return None
+        t0, present, then, frames_back = old
+        er = expansion_ratio(pts[present], then[present], self.params)
+        if er is None:
+            return None
+        rate, sigma = range_rate_from_expansion(range_m, er[0], er[1], t_s - t0)
+        # consecutive frames' measurements share all but one of their frames_back intervals: each
+        # one's variance is inflated by frames_back, so the filter gains over the span the
+        # information of independent frame-to-frame measurements, not frames_back times it
+        return rate, sigma * float(np.sqrt(frames_back))
 
     def _point_disparity_sigma(self, depth: DepthMap, pts: np.ndarray) -> float:
         """Disparity 1-sigma (px) of the moving points' depths: the depth map's own sigma at them
@@ -215,7 +242,9 @@ class ObjectTracker:
 
     def update(self, motion: MotionEstimate, depth: DepthMap, t_s: float) -> ObjectFrame:
         """Process one frame (``t_s``: its capture time, s). Frames must come in time order."""
-        dets, labels = self.detect(motion, depth)
+        dets, labels = self.detect(motion, depth, t_s if self.params.expansion_frames > 0 else None)
+        if self.params.expansion_frames > 0 and np.shape(motion.track_ids) == np.shape(motion.moving):
+            self.history.push(t_s, motion.track_ids, motion.points_px)
         reported = self.tracker.step(dets, motion.ego_R, motion.ego_t_m, t_s)
         lut = np.zeros(len(dets) + 1, np.uint16)
         for tr in reported:

@@ -8,8 +8,10 @@ ground, expressed in the current camera frame:
     x_pred = R (x + v dt) + t,    v_pred = R v.
 
 The range rate of an object relative to the wearer comes from a second, 1-D constant-velocity filter
-of the measured range |X| alone (its noise the depth error along the line of sight), so neither
-the camera's velocity estimate nor the ground velocity adds its noise to it. The object is
+of the measured range |X| (its noise the depth error along the line of sight) and, when the
+detection carries one, of the range rate measured from the image expansion of its points
+(``casnav.objects.expansion``), so neither the camera's velocity estimate nor the ground velocity
+adds its noise to it. The object is
 approaching when the range rate is below ``-approach_speed_mps``, and its time to contact is
 range / closing speed.
 
@@ -41,6 +43,8 @@ class Detection:
 
     box: (x0, y0, x1, y1) float px.  depth_m: metres.  position_m: (3,) centre in the camera frame, m.
     sigma_depth_m: 1-sigma of depth_m, metres.  score: [0, 1].
+    range_rate_mps, sigma_range_rate_mps: d(range)/dt measured from the image expansion of the
+    object's points (``casnav.objects.expansion``) and its 1-sigma, m/s; None = not measured.
     """
 
     box: tuple[float, float, float, float]
@@ -48,6 +52,8 @@ class Detection:
     position_m: np.ndarray
     sigma_depth_m: float
     score: float
+    range_rate_mps: float | None = None
+    sigma_range_rate_mps: float | None = None
 
 
 @dataclass
@@ -174,6 +180,11 @@ class MultiObjectTracker:
         K_r = tr.range_P[:, 0] / S_r
         tr.range_x = tr.range_x + K_r * (r - tr.range_x[0])
         tr.range_P = tr.range_P - np.outer(K_r, tr.range_P[0, :])
+        if det.range_rate_mps is not None:  # the looming measurement of the rate itself
+            S_v = tr.range_P[1, 1] + det.sigma_range_rate_mps ** 2
+            K_v = tr.range_P[:, 1] / S_v
+            tr.range_x = tr.range_x + K_v * (det.range_rate_mps - tr.range_x[1])
+            tr.range_P = tr.range_P - np.outer(K_v, tr.range_P[1, :])
         a = self.params.box_smoothing
         tr.box = a * np.asarray(det.box, np.float64) + (1 - a) * tr.box
         tr.hits += 1
@@ -186,10 +197,13 @@ class MultiObjectTracker:
         sig = self.measurement_sigma(det.position_m, det.sigma_depth_m)
         P = np.diag(np.concatenate([sig ** 2, np.full(3, self.params.init_speed_sigma_mps ** 2)]))
         r, sr = self.measured_range(det)
+        rate, s_rate = 0.0, self.params.init_speed_sigma_mps
+        if det.range_rate_mps is not None and det.sigma_range_rate_mps < s_rate:
+            rate, s_rate = det.range_rate_mps, det.sigma_range_rate_mps
         tr = Track(self._next_id, np.concatenate([det.position_m, np.zeros(3)]), P,
                    np.asarray(det.box, np.float64), score=det.score,
-                   confirmed=self.params.min_hits <= 1, range_x=np.array([r, 0.0]),
-                   range_P=np.diag([sr ** 2, self.params.init_speed_sigma_mps ** 2]))
+                   confirmed=self.params.min_hits <= 1, range_x=np.array([r, rate]),
+                   range_P=np.diag([sr ** 2, s_rate ** 2]))
         self._next_id = self._next_id % MAX_ID + 1
         return tr
 
