@@ -54,7 +54,11 @@ class ObjectParams:
     mask_profile_frac: float = 0.25       # the box spans the mask's columns (rows) holding more than
                                           # this fraction of a typical column's (row's) pixels: thin
                                           # leaks (ground at the feet, stereo edges) do not widen it
-    ground_rejection: bool = True         # do not grow into pixels that look like the ground plane
+    ground_rejection: bool = True         # do not grow into pixels that look like the ground plane,
+                                          # and drop groups of points lying mostly on it
+    ground_max_frac: float = 0.5          # a group with more than this fraction of its moving points
+                                          # on ground-like pixels is not an object (false points on
+                                          # ground texture/shadows; a mover rises above the ground)
     camera_height_m: float = 1.6          # camera above the ground (head-mounted), m
     ground_gradient_frac: float = 0.5     # ground-like if d(disparity)/dy >= frac * B / camera height
     ground_dy_px: int = 3                 # half-span (rows) of the vertical disparity gradient

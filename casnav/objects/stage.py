@@ -88,7 +88,13 @@ class ObjectTracker:
         if not fits:
             return [], labels
         fit_windows = [object_window(pts[f.point_idx], f.depth_m, self.rig.f_px, (w, h), p) for f in fits]
-        blocked = self._blocked(depth, fit_windows) if p.mask_enabled else None
+        ground = self._ground(depth, fit_windows) if p.ground_rejection else None
+        if ground is not None:
+            keep = [k for k, f in enumerate(fits) if not self._on_ground(pts[f.point_idx], ground)]
+            fits, fit_windows = [fits[k] for k in keep], [fit_windows[k] for k in keep]
+            if not fits:
+                return [], labels
+        blocked = self._blocked(depth, fit_windows, ground) if p.mask_enabled else None
         groups: list[list[BoxFit]] = []  # fits whose seeds fell into an earlier fit's mask join it
         windows = []
         group_boxes = []  # each group's mask-and-seeds box, px
@@ -214,20 +220,43 @@ class ObjectTracker:
                 best, best_gap = k, gap
         return best
 
-    def _blocked(self, depth: DepthMap, windows) -> np.ndarray:
-        """(H, W) bool: pixels the masks may not take (invalid depth, ground-like), computed only
-        inside the bounding box of the windows (the masks cannot grow elsewhere)."""
+    @staticmethod
+    def _span(windows) -> tuple[int, int, int, int]:
+        """Bounding box (x0, y0, x1, y1) px of the windows."""
+        return (min(wi[0] for wi in windows), min(wi[1] for wi in windows),
+                max(wi[2] for wi in windows), max(wi[3] for wi in windows))
+
+    def _ground(self, depth: DepthMap, windows) -> np.ndarray:
+        """(H, W) bool: ground-like pixels (``ground_like``), computed only inside the bounding box
+        of the windows (no object reaches elsewhere)."""
+        h, w = depth.depth_m.shape
+        ground = np.zeros((h, w), bool)
+        x0, y0, x1, y1 = self._span(windows)
+        if x1 > x0 and y1 > y0:
+            ground[y0:y1, x0:x1] = ground_like(depth.disparity_px, self.rig.baseline_m, self.params, (x0, y0, x1, y1))
+        return ground
+
+    def _blocked(self, depth: DepthMap, windows, ground: np.ndarray | None) -> np.ndarray:
+        """(H, W) bool: pixels the masks may not take (invalid depth, ``ground`` when given),
+        computed only inside the bounding box of the windows (the masks cannot grow elsewhere)."""
         h, w = depth.depth_m.shape
         blocked = np.zeros((h, w), bool)
-        x0, y0 = min(wi[0] for wi in windows), min(wi[1] for wi in windows)
-        x1, y1 = max(wi[2] for wi in windows), max(wi[3] for wi in windows)
+        x0, y0, x1, y1 = self._span(windows)
         if x1 <= x0 or y1 <= y0:
             return blocked
-        b = ~np.isfinite(depth.depth_m[y0:y1, x0:x1])
-        if self.params.ground_rejection:
-            b |= ground_like(depth.disparity_px, self.rig.baseline_m, self.params, (x0, y0, x1, y1))
-        blocked[y0:y1, x0:x1] = b
+        blocked[y0:y1, x0:x1] = ~np.isfinite(depth.depth_m[y0:y1, x0:x1])
+        if ground is not None:
+            blocked |= ground
         return blocked
+
+    def _on_ground(self, seeds: np.ndarray, ground: np.ndarray) -> bool:
+        """Whether more than ``ground_max_frac`` of a fit's points (N, 2) px lie on ground-like
+        pixels: false moving points on ground texture or shadows, not an object (movers rise
+        above the ground; a person's feet are a few of his points)."""
+        h, w = ground.shape
+        xi = np.clip(np.rint(seeds[:, 0]).astype(np.int64), 0, w - 1)
+        yi = np.clip(np.rint(seeds[:, 1]).astype(np.int64), 0, h - 1)
+        return float(ground[yi, xi].mean()) > self.params.ground_max_frac
 
     def _object(self, tr: Track) -> TrackedObject:
         w, h = self.rig.image_size

@@ -190,3 +190,31 @@ def test_static_structure_flagged_moving_is_not_reported(rng):
     slow_walker = synth.Mover(x_m=0.4, z_m=6.0, width_m=0.6, height_m=1.75, vx_mps=0.7)
     out = run([slow_walker], 25, cam_speed=1.3, yaw_rate=0.05, rng=rng)
     assert sum(len(f.objects) == 1 for _, f, _, _ in out[5:]) >= 18
+
+
+def test_false_moving_points_on_the_ground_are_no_object(rng):
+    # a person at 5 m, and a patch of ground beside him (shadow, texture) whose points the motion
+    # stage wrongly flags: the ground group is dropped, the person keeps his own box
+    person = synth.Mover(x_m=0.2, z_m=5.0, width_m=0.6, height_m=1.75, vx_mps=0.8)
+    z_patch = 4.2
+    v = synth.CY + synth.F_PX * synth.CAMERA_HEIGHT_M / z_patch      # ground row at that depth
+    u = synth.CX + synth.F_PX * -1.2 / z_patch                       # 1.2 m left of the axis
+
+    def frames(params):
+        tracker = ObjectTracker(synth.rig(), params, seed=1)
+        out = []
+        for t, motion, depth, truth in synth.walk([person], 8, FPS, 0.0, 0.0, np.random.default_rng(5)):
+            patch = np.column_stack([rng.uniform(u - 25, u + 25, 10), rng.uniform(v - 6, v + 6, 10)])
+            ij = np.clip(patch.astype(np.int64), 0, [synth.W - 1, synth.H - 1])
+            p = np.vstack([motion.points_px, patch]).astype(np.float32)
+            z = np.r_[motion.depth_m, depth.depth_m[ij[:, 1], ij[:, 0]]].astype(np.float32)
+            moving = np.r_[motion.moving, np.ones(len(patch), bool)]
+            m = synth.motion_estimate(p, z, moving, motion.ego_R, motion.ego_t_m)
+            out.append((tracker.update(m, depth, t), truth[0][2]))
+        return out[3:]
+
+    for frame, rect in frames(ObjectParams()):
+        assert len(frame.objects) == 1
+        assert box_iou(frame.objects[0].box, rect) > 0.6
+    # without the test the patch is an object (or widens the person's box)
+    assert any(len(f.objects) > 1 or box_iou(f.objects[0].box, r) < 0.6 for f, r in frames(ObjectParams(ground_max_frac=1.0)))
