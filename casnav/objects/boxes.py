@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from casnav.objects.params import ObjectParams
+from casnav.objects.stats import median
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,7 @@ def mode_depth(depth_m: np.ndarray, params: ObjectParams = ObjectParams()) -> fl
     smooth[:-1] += counts[1:]
     best = int(np.argmax(smooth))
     near = np.abs(bins - best) <= 1
-    return float(np.exp(np.median(logz[near])))
+    return float(np.exp(median(logz[near])))
 
 
 def depth_range_m(depth_m: float, params: ObjectParams = ObjectParams(),
@@ -120,7 +121,7 @@ def ransac_box(points_px: np.ndarray, size_px: tuple[float, float], iterations: 
     c = centres[best]
     inl = dx[best] & dy[best]
     if inl.any():
-        refined = np.median(p[inl], axis=0)
+        refined = np.array([median(p[inl, 0]), median(p[inl, 1])])
         inl_r = (np.abs(p[:, 0] - refined[0]) < w / 2) & (np.abs(p[:, 1] - refined[1]) < h / 2)
         if inl_r.sum() >= inl.sum():
             c, inl = refined, inl_r
@@ -164,7 +165,7 @@ def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
         if members.size < params.min_points:
             remaining = np.setdiff1d(remaining, near)  # scattered points at this depth: no object
             continue
-        fits = merge_fits(fits + [BoxFit(box, float(np.median(z[members])), members)], p, z, f_px, params, fb, sd)
+        fits = merge_fits(fits + [BoxFit(box, median(z[members]), members)], p, z, f_px, params, fb, sd)
         remaining = np.setdiff1d(remaining, members)
     return fits
 
@@ -207,7 +208,7 @@ def merge_fits(fits: list[BoxFit], points_px: np.ndarray, depth_m: np.ndarray, f
                 idx = np.concatenate([a.point_idx, b.point_idx])
                 box = (min(a.box[0], b.box[0]), min(a.box[1], b.box[1]),
                        max(a.box[2], b.box[2]), max(a.box[3], b.box[3]))
-                z = float(np.median(depth_m[idx]))
+                z = median(depth_m[idx])
                 if not fits_largest_object(box, z, f_px, params):
                     continue
                 fits[i] = BoxFit(box, z, idx)

@@ -21,6 +21,7 @@ from collections import deque
 import numpy as np
 
 from casnav.objects.params import ObjectParams
+from casnav.objects.stats import median
 
 MAD_TO_SIGMA = 1.4826       # robust sigma of a Gaussian from its median absolute deviation
 MEDIAN_EFFICIENCY = 1.2533  # sigma of a sample median / sigma of a sample mean (Gaussian)
@@ -57,14 +58,6 @@ class PointHistory:
         return None
 
 
-def _median(x: np.ndarray) -> float:
-    """Median of a non-empty 1-D array (np.median without its overhead on small arrays)."""
-    n = x.size
-    h = n // 2
-    part = np.partition(x, h)
-    return float(part[h]) if n % 2 else 0.5 * float(part[h] + part[:h].max())
-
-
 _PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
@@ -99,10 +92,10 @@ def expansion_ratio(now_px: np.ndarray, then_px: np.ndarray,
         return None
     d_then = d_then[ok]
     ratio = np.sqrt(np.einsum("ij,ij->i", da[ok], da[ok])) / d_then
-    e = _median(ratio)
-    spread = MAD_TO_SIGMA * _median(np.abs(ratio - e))
+    e = median(ratio)
+    spread = MAD_TO_SIGMA * median(np.abs(ratio - e))
     # a pair's ratio is at least as noisy as two tracked points at each end of its distance
-    floor = 2.0 * params.expansion_track_sigma_px / _median(d_then)
+    floor = 2.0 * params.expansion_track_sigma_px / median(d_then)
     return e, MEDIAN_EFFICIENCY * max(spread, floor) / math.sqrt(k)
 
 

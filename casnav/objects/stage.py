@@ -17,6 +17,7 @@ from casnav.objects.expansion import PointHistory, expansion_ratio, range_rate_f
 from casnav.objects.mask import grow_object_mask, ground_like, mask_box, object_window
 from casnav.objects.params import ObjectParams
 from casnav.objects.ranking import rank_objects
+from casnav.objects.stats import median
 from casnav.objects.tracking import Detection, MultiObjectTracker, Track
 from casnav.rig import Rig
 from casnav.types import DepthMap, MotionEstimate, TrackedObject
@@ -125,14 +126,14 @@ class ObjectTracker:
             idx = np.concatenate([f.point_idx for f in group])
             seeds = pts[idx]
             pbox = (seeds[:, 0].min(), seeds[:, 1].min(), seeds[:, 0].max() + 1, seeds[:, 1].max() + 1)
-            box, zobj = None, float(np.median(z[idx]))
+            box, zobj = None, median(z[idx])
             if p.mask_enabled:
                 sel = labels[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]] == k + 1
                 if int(sel.sum()) >= p.mask_min_px:
                     mb = mask_box(labels, k + 1, windows[k], p.mask_profile_frac)
                     box = (min(mb[0], pbox[0]), min(mb[1], pbox[1]), max(mb[2], pbox[2]), max(mb[3], pbox[3]))
                     dwin = depth.depth_m[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]]
-                    zobj = float(np.median(dwin[sel]))
+                    zobj = median(dwin[sel])
             if box is None:  # the paper's box: the size prior(s), holding all the points
                 fb = [f.box for f in group]
                 box = (min(min(b[0] for b in fb), pbox[0]), min(min(b[1] for b in fb), pbox[1]),
@@ -177,7 +178,7 @@ class ObjectTracker:
         with np.errstate(invalid="ignore"):
             sd = depth.sigma_depth_m[yi, xi] * depth.disparity_px[yi, xi] ** 2 / (self.rig.f_px * self.rig.baseline_m)
         sd = sd[np.isfinite(sd) & (sd > 0)]
-        return float(min(cap, np.median(sd))) if sd.size else cap
+        return float(min(cap, median(sd))) if sd.size else cap
 
     def _recently_moving(self, motion: MotionEstimate) -> np.ndarray:
         """(N,) bool: points flagged moving now or in the last ``moving_memory_frames`` frames
@@ -209,7 +210,7 @@ class ObjectTracker:
         sb = (seeds[:, 0].min(), seeds[:, 1].min(), seeds[:, 0].max() + 1, seeds[:, 1].max() + 1)
         best, best_gap = None, np.inf
         for k, (group, gb) in enumerate(zip(groups, group_boxes)):
-            zg = float(np.median([f.depth_m for f in group]))
+            zg = median(np.array([f.depth_m for f in group]))
             if abs(depth_m - zg) > p.mask_depth_range_m:
                 continue
             gap = box_gap_px(sb, gb)
