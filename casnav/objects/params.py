@@ -34,6 +34,7 @@ class ObjectParams:
 
     # --- box: physical size prior over f/Z ------------------------------------------------------
     prior_width_m: float = 1.6            # RANSAC window width, m: a car head-on; wider movers merge
+                                          # (1.2: F1 0.755 -> 0.714, sim 101+102)
     prior_height_m: float = 1.8           # RANSAC window height, m
     max_width_m: float = 5.5              # largest object (a car side-on); bounds mask growth, m
     max_height_m: float = 3.0             # largest object height (van, bus front), m
@@ -45,6 +46,7 @@ class ObjectParams:
     mask_margin_x_m: float = 0.3          # the mask may extend this far left/right of its moving
                                           # points, metres: about a person's half-width (shoulder
                                           # width ~0.5 m); wider leaks along smoothed stereo edges
+                                          # (0.5: F1 0.755 -> 0.735, FA 13.9 -> 19.3/min)
     mask_margin_y_m: float = 1.2          # and this far above/below them (a body above moving legs)
     mask_depth_range_m: float = 3.5       # the mask may span ± this around the mode depth (a car's
                                           # side seen obliquely spans its length), metres
@@ -58,7 +60,8 @@ class ObjectParams:
                                           # and drop groups of points lying mostly on it
     ground_max_frac: float = 0.5          # a group with more than this fraction of its moving points
                                           # on ground-like pixels is not an object (false points on
-                                          # ground texture/shadows; a mover rises above the ground)
+                                          # ground texture/shadows; a mover rises above the ground;
+                                          # 1 = off: F1 0.755 -> 0.735, P 0.939 -> 0.908)
     camera_height_m: float = 1.6          # camera above the ground (head-mounted), m
     ground_gradient_frac: float = 0.5     # ground-like if d(disparity)/dy >= frac * B / camera height
     ground_dy_px: int = 3                 # half-span (rows) of the vertical disparity gradient
@@ -67,16 +70,23 @@ class ObjectParams:
     min_iou: float = 0.1                  # association gate on box IoU (predicted vs detected)
     max_log_depth_ratio: float = 0.35     # association gate: |ln(Z_det / Z_track)|
     gate_sigmas: float = 4.0              # association gate: Mahalanobis distance of the measured
-                                          # centre from the predicted one (3-D, in sigmas)
-    min_hits: int = 3                     # detections needed before a track is reported
+                                          # centre from the predicted one (3-D, in sigmas; 6: F1
+                                          # 0.735 -> 0.736 but static_walk false alarms 0 -> 15/min)
+    min_hits: int = 3                     # detections needed before a track is reported (2: recall
+                                          # 0.617 -> 0.655 but static_walk false alarms 0 -> 15, 45/min;
+                                          # 2 for detections of >= 10 points only: F1 +0.001, FA +3/min;
+                                          # tentative tracks surviving 1 / 2 misses: F1 0.755 ->
+                                          # 0.751 / 0.758, FA 13.9 -> 15.0 / 16.1/min)
     max_missed: int = 4                   # frames a track survives unmatched (coasting), then dropped
     duplicate_overlap: float = 0.6        # a reported track whose box lies this much (fraction of the
                                           # smaller box) inside a better track's, at a compatible
                                           # depth, is the same object and is not reported
     report_coast: int = 2                 # confirmed tracks are still reported this many missed frames
-    box_smoothing: float = 0.5            # weight of the new box in the weighted average (1 = none)
+    box_smoothing: float = 0.5            # weight of the new box in the weighted average (1 = none;
+                                          # 0.8: F1 0.735 -> 0.731, FA 15 -> 21/min)
     pos_sigma_px: float = 4.0             # 1-sigma image noise of a box centre, px
     disparity_sigma_px: float = 0.1       # 1-sigma error of an object's (median) disparity, px
+                                          # (0.2: approaching 0.906 -> 0.860, static_walk FA 0 -> 30/min)
     accel_sigma_mps2: float = 2.0         # process noise: white acceleration, m/s²
     init_speed_sigma_mps: float = 3.0     # prior 1-sigma of a new track's velocity, m/s
     min_velocity_hits: int = 3            # measurements before a velocity is reported
@@ -88,11 +98,15 @@ class ObjectParams:
 
     # --- approaching / ranking -------------------------------------------------------------------
     approach_speed_mps: float = 0.3       # closing speed above which an object is "approaching"
+                                          # (the range-rate point estimate; requiring it 0.5 / 1 sigma
+                                          # below: approaching 0.952 -> 0.966 / 0.952 on 101+102 but
+                                          # 0.998 -> 0.993 / 0.968 on unseen 201+202)
 
     # --- range rate from image expansion (looming) -----------------------------------------------
     expansion_frames: int = 5             # the object's points are compared with their positions up
                                           # to this many frames back (the motion window's span);
-                                          # 0 = range rate from the measured ranges only
+                                          # 0 = range rate from the measured ranges only (approaching
+                                          # 0.952 -> 0.906 on sim 101+102, 0.998 -> 0.956 on 201+202)
     expansion_min_pair_px: float = 6.0    # point pairs closer than this then are not used (their
                                           # distance ratio is dominated by the tracking noise), px
     expansion_track_sigma_px: float = 0.5  # 1-sigma tracking noise of one point position, px (the
