@@ -1,5 +1,6 @@
 """numba kernels of the KLT tracker: structure tensors at points and the localisation
-covariance they imply. Pure: imports only numpy, numba and math."""
+covariance they imply, the image noise estimate, depth sampling at the tracks. Pure: imports
+only numpy, numba and math."""
 
 from __future__ import annotations
 

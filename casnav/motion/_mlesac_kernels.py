@@ -1,5 +1,6 @@
 """numba kernels of MLESAC (Torr & Zisserman 2000): mixture likelihood with γ by EM, normalised
-DLT homography, rigid 3-D fit, stereo reprojection residuals, and the hypothesis loops.
+DLT homography, rigid 3-D fit, stereo reprojection residuals, the hypothesis loops, the
+EM-weighted Gauss–Newton refinement of the camera motion, and the per-track judgement against it.
 
 Pure: imports only numpy, numba and math. Random minimal samples are passed in (drawn by the
 caller from its own generator), so the kernels are deterministic.
