@@ -237,3 +237,81 @@ def laplacian_difference_mean_abs(img):
                  + 4 * int(img[y, x]))
             total += abs(r)
     return total / ((h - 2) * (w - 2))
+
+
+# kept corners per grid cell of side floor(min_distance): the corners of one cell are pairwise
+# >= min_distance apart while their coordinates differ by less than that, so at most 4 fit
+_CELL_CAPACITY = 8
+
+
+@njit(nogil=True, cache=True)
+def select_corners(score, mask, max_corners, quality, min_distance):
+    """Shi–Tomasi corner selection as OpenCV's ``goodFeaturesToTrack`` does it on its
+    ``cornerMinEigenVal`` map: interior pixels where mask (H, W) uint8 is non-zero whose score
+    (H, W) float32 exceeds ``quality`` × the best score inside the mask and is the maximum of
+    its 3×3 neighbourhood, strongest first (equal scores: the later pixel in row-major order
+    first, as OpenCV orders them), each kept only if no stronger kept corner lies closer than
+    ``min_distance`` px; at most ``max_corners``. Returns (M, 2) float32 (x, y) px."""
+    h, w = score.shape
+    best = np.float32(0)
+    for y in range(h):
+        for x in range(w):
+            if mask[y, x] != 0 and score[y, x] > best:
+                best = score[y, x]
+    thresh = np.float64(best) * quality
+    n = 0
+    for y in range(1, h - 1):
+        for x in range(1, w - 1):
+            if mask[y, x] != 0 and score[y, x] > thresh:
+                n += 1
+    vals = np.empty(n, np.float32)
+    pos = np.empty(n, np.int64)
+    n = 0
+    for y in range(h - 2, 0, -1):  # reverse row-major: the stable sort then puts later pixels first
+        for x in range(w - 2, 0, -1):
+            v = score[y, x]
+            if mask[y, x] == 0 or not v > thresh:
+                continue
+            local_max = True
+            for dy in range(-1, 2):
+                for dx in range(-1, 2):
+                    if score[y + dy, x + dx] > v:
+                        local_max = False
+            if local_max:
+                vals[n] = -v
+                pos[n] = y * w + x
+                n += 1
+    order = np.argsort(vals[:n], kind="mergesort")
+    cell = max(1, int(math.floor(min_distance)))
+    gh = (h + cell - 1) // cell
+    gw = (w + cell - 1) // cell
+    count = np.zeros((gh, gw), np.int64)
+    items = np.empty((gh, gw, _CELL_CAPACITY), np.int64)
+    md2 = min_distance * min_distance
+    out = np.empty((min(max_corners, n), 2), np.float32)
+    m = 0
+    for k in range(n):
+        if m >= max_corners:
+            break
+        i = order[k]
+        x = pos[i] % w
+        y = pos[i] // w
+        gx = x // cell
+        gy = y // cell
+        good = True
+        for yy in range(max(gy - 1, 0), min(gy + 2, gh)):
+            for xx in range(max(gx - 1, 0), min(gx + 2, gw)):
+                for q in range(count[yy, xx]):
+                    j = items[yy, xx, q]
+                    ddx = float(j % w - x)
+                    ddy = float(j // w - y)
+                    if ddx * ddx + ddy * ddy < md2:
+                        good = False
+        if not good:
+            continue
+        items[gy, gx, count[gy, gx]] = pos[i]
+        count[gy, gx] += 1
+        out[m, 0] = x
+        out[m, 1] = y
+        m += 1
+    return out[:m]

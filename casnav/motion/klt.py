@@ -133,6 +133,7 @@ class KLTTracker:
         self._since_detect = 0
         self._after_detect = 0  # tracks right after the last detection (what the image supports)
         self._focus = np.zeros((0, 2), np.float32)
+        self._score: np.ndarray | None = None  # (H, W) float32 Shi–Tomasi score buffer
 
     def _lk(self, a: np.ndarray, b: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = self.p
@@ -210,11 +211,16 @@ class KLTTracker:
         p = self.p
         if want <= 0:
             return
-        pts = cv2.goodFeaturesToTrack(gray, maxCorners=int(want), qualityLevel=p.corner_quality,
-                                      minDistance=min_distance_px, mask=mask, blockSize=p.corner_block_px)
-        if pts is None:
+        if self._score is None or self._score.shape != gray.shape:
+            self._score = np.empty(gray.shape, np.float32)
+        # = cv2.goodFeaturesToTrack (same corners, same order: tested), with the score map in a
+        # buffer kept across frames: OpenCV allocates it anew per call, which costs more than the
+        # selection itself once large allocations go through mmap
+        cv2.cornerMinEigenVal(gray, p.corner_block_px, dst=self._score, ksize=3)
+        pts = KK.select_corners(self._score, np.ascontiguousarray(mask, np.uint8), int(want),
+                                float(p.corner_quality), float(min_distance_px))
+        if len(pts) == 0:
             return
-        pts = pts.reshape(-1, 2).astype(np.float32)
         ids = np.arange(self._next_id, self._next_id + len(pts), dtype=np.int64)
         self._next_id += len(pts)
         self.window.add(ids, pts)

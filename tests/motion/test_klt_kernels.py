@@ -88,3 +88,44 @@ def test_laplacian_difference_mean_abs_matches_filter2d():
         img = rng.integers(0, 256, shape).astype(np.uint8)
         ref = np.abs(cv2.filter2D(img.astype(np.float64), cv2.CV_64F, mask)[1:-1, 1:-1]).mean()
         assert KK.laplacian_difference_mean_abs(img) == ref
+
+
+def ref_select_corners(score, mask, max_corners, quality, min_distance):
+    """Shi–Tomasi selection written out: candidates, strongest first (equal scores: later
+    pixel first), greedy spacing against every kept corner."""
+    h, w = score.shape
+    best = score[mask > 0].max() if (mask > 0).any() else 0.0
+    cand = []
+    for y in range(1, h - 1):
+        for x in range(1, w - 1):
+            v = score[y, x]
+            if mask[y, x] and v > best * quality and v >= score[y - 1:y + 2, x - 1:x + 2].max():
+                cand.append((-v, -(y * w + x), x, y))
+    cand.sort()
+    kept = []
+    for _, _, x, y in cand:
+        if len(kept) >= max_corners:
+            break
+        if all((x - a) ** 2 + (y - b) ** 2 >= min_distance ** 2 for a, b in kept):
+            kept.append((x, y))
+    return np.array(kept, np.float32).reshape(-1, 2)
+
+
+def test_select_corners_matches_reference_and_opencv():
+    import cv2
+
+    rng = np.random.default_rng(4)
+    for shape, md, want in (((30, 40), 3.0, 50), ((60, 80), 7.0, 200), ((60, 80), 4.5, 12)):
+        img = cv2.GaussianBlur(rng.integers(0, 256, shape).astype(np.uint8), (3, 3), 0.8)
+        img[5:15, 5:15] = 200  # flat block: equal scores inside
+        mask = np.full(shape, 255, np.uint8)
+        mask[:, : shape[1] // 3] = 0
+        score = cv2.cornerMinEigenVal(img, 5, ksize=3)
+        got = KK.select_corners(score, mask, want, 0.01, md)
+        np.testing.assert_array_equal(got, ref_select_corners(score, mask, want, 0.01, md))
+        cv = cv2.goodFeaturesToTrack(img, want, 0.01, md, mask=mask, blockSize=5).reshape(-1, 2)
+        np.testing.assert_array_equal(got, cv)  # the same corners in the same order as OpenCV
+        assert 0 < len(got) <= want
+    empty = np.zeros((20, 20), np.uint8)
+    assert KK.select_corners(cv2.cornerMinEigenVal(empty, 5, ksize=3), np.full((20, 20), 255, np.uint8), 10,
+                             0.01, 3.0).shape == (0, 2)
