@@ -17,6 +17,8 @@ from casnav.errors import CasnavError
 from casnav.motion import _klt_kernels as KK
 from casnav.motion.params import MotionParams
 
+CORNER_GRADIENT_PX = 3  # Sobel aperture of the Shi–Tomasi score (goodFeaturesToTrack's own)
+
 
 def _shifted(a: np.ndarray, axis: int, last) -> np.ndarray:
     """A new array: ``a`` moved one step back along ``axis`` (0 or 1), the last slot = ``last``
@@ -216,7 +218,7 @@ class KLTTracker:
         # = cv2.goodFeaturesToTrack (same corners, same order: tested), with the score map in a
         # buffer kept across frames: OpenCV allocates it anew per call, which costs more than the
         # selection itself once large allocations go through mmap
-        cv2.cornerMinEigenVal(gray, p.corner_block_px, dst=self._score, ksize=3)
+        cv2.cornerMinEigenVal(gray, p.corner_block_px, dst=self._score, ksize=CORNER_GRADIENT_PX)
         pts = KK.select_corners(self._score, np.ascontiguousarray(mask, np.uint8), int(want),
                                 float(p.corner_quality), float(min_distance_px))
         if len(pts) == 0:
