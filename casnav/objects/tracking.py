@@ -37,6 +37,13 @@ from casnav.objects.params import ObjectParams
 MAX_ID = 65535  # ids also label the uint16 mask
 
 
+def _measure_component(x: np.ndarray, P: np.ndarray, i: int, z: float, var: float) -> tuple[np.ndarray, np.ndarray]:
+    """Kalman update of state x (n,) with covariance P (n, n) by a measurement z of its
+    component i with variance var; returns the new (x, P)."""
+    K = P[:, i] / (P[i, i] + var)
+    return x + K * (z - x[i]), P - np.outer(K, P[i, :])
+
+
 @dataclass(frozen=True)
 class Detection:
     """One object measured in one frame.
@@ -176,15 +183,10 @@ class MultiObjectTracker:
         tr.x = tr.x + K @ (det.position_m - H @ tr.x)
         tr.P = (np.eye(6) - K @ H) @ tr.P
         r, sr = self.measured_range(det)
-        S_r = tr.range_P[0, 0] + sr ** 2
-        K_r = tr.range_P[:, 0] / S_r
-        tr.range_x = tr.range_x + K_r * (r - tr.range_x[0])
-        tr.range_P = tr.range_P - np.outer(K_r, tr.range_P[0, :])
+        tr.range_x, tr.range_P = _measure_component(tr.range_x, tr.range_P, 0, r, sr ** 2)
         if det.range_rate_mps is not None:  # the looming measurement of the rate itself
-            S_v = tr.range_P[1, 1] + det.sigma_range_rate_mps ** 2
-            K_v = tr.range_P[:, 1] / S_v
-            tr.range_x = tr.range_x + K_v * (det.range_rate_mps - tr.range_x[1])
-            tr.range_P = tr.range_P - np.outer(K_v, tr.range_P[1, :])
+            tr.range_x, tr.range_P = _measure_component(tr.range_x, tr.range_P, 1, det.range_rate_mps,
+                                                        det.sigma_range_rate_mps ** 2)
         a = self.params.box_smoothing
         tr.box = a * np.asarray(det.box, np.float64) + (1 - a) * tr.box
         tr.hits += 1
