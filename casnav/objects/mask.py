@@ -101,6 +101,44 @@ def grow_object_mask(depth_m: np.ndarray, blocked: np.ndarray, labels: np.ndarra
                            int(x0), int(y0), int(x1), int(y1)))
 
 
+def extend_to_feet(depth_m: np.ndarray, ground: np.ndarray, labels: np.ndarray, label: int,
+                   window: tuple[int, int, int, int], rows_px: int, params: ObjectParams = ObjectParams()) -> int:
+    """Continue ``label``'s mask straight down through ground pixels, up to ``rows_px`` rows below
+    its lowest pixel in each column of ``window`` (in place); returns the pixels added.
+
+    The bottom ``ground_height_m`` of an object standing on the ground (feet, wheels) lies within
+    the ground's height tolerance, so the growth, blocked at ground pixels, stops above it; rows_px
+    is that height at the object's depth. A column continues while the next pixel down is free,
+    ground and within the mask's depth step (``mask_step_abs_m`` + ``mask_step_rel``·Z) of the one
+    above it. depth_m: (H, W) float32 m, NaN = invalid; ground: (H, W) bool; labels: (H, W) uint16."""
+    x0, y0, x1, y1 = window
+    sub = labels[y0:y1, x0:x1]
+    own = sub == label
+    has = own.any(axis=0)
+    if not has.any() or rows_px <= 0:
+        return 0
+    n_rows = y1 - y0
+    cols = np.flatnonzero(has)
+    y = (n_rows - 1 - np.argmax(own[::-1], axis=0))[cols]  # each column's lowest mask row
+    z_ref = depth_m[y0 + y, x0 + cols].astype(np.float64)
+    alive = np.ones(len(cols), bool)
+    added = 0
+    for _ in range(int(rows_px)):
+        y = y + 1
+        alive &= y < n_rows
+        if not alive.any():
+            break
+        yy = np.minimum(y, n_rows - 1)
+        z = depth_m[y0 + yy, x0 + cols].astype(np.float64)
+        with np.errstate(invalid="ignore"):
+            step_ok = np.abs(z - z_ref) <= params.mask_step_abs_m + params.mask_step_rel * z_ref
+        alive &= (sub[yy, cols] == 0) & ground[y0 + yy, x0 + cols] & step_ok
+        sub[yy[alive], cols[alive]] = label
+        z_ref = np.where(alive, z, z_ref)
+        added += int(alive.sum())
+    return added
+
+
 def _typical_count(counts: np.ndarray) -> float:
     """Pixel-weighted median of per-column (per-row) pixel counts: the count of the column (row)
     in which a typical pixel of the mask lies."""

@@ -62,6 +62,29 @@ class ObjectParams:
                                           # on ground-like pixels is not an object (false points on
                                           # ground texture/shadows; a mover rises above the ground;
                                           # 1 = off: F1 0.755 -> 0.735, P 0.939 -> 0.908)
+    ground_plane: bool = True             # masks also stay off pixels near a plane fitted to the
+                                          # disparity map (objects/ground.py; a group's rejection
+                                          # above keeps the gradient test). Sim 101+102 / 201+202:
+                                          # F1 0.755 -> 0.781 / 0.812 -> 0.818, false alarms 13.9 ->
+                                          # 9.6 / 10.7 -> 10.7 per min, pixel F 0.267 -> 0.296 /
+                                          # 0.271 -> 0.312 (with the feet put back and the box from
+                                          # the points the mask holds)
+    ground_height_m: float = 0.15         # pixels less than this above the plane are ground, m (a curb;
+                                          # 0.08 / 0.25: F1 0.761 / 0.764 on 101+102)
+    ground_disparity_sigma_px: float = 0.2  # dense disparity 1-sigma for that height's precision, px
+                                          # (farther pixels, whose height is noise, are not judged:
+                                          # judging all, a far car's bottom is eaten, F1 0.748)
+    ground_grid_px: int = 4               # the plane is fitted to every this-many-th pixel, px
+                                          # (8: F1 0.775, false alarms 11.8/min on 101+102)
+    ground_min_disparity_px: float = 1.0  # samples need at least this disparity (far ones are noise), px
+    ground_min_samples: int = 50          # fewer valid samples: no plane
+    ground_ransac_iterations: int = 60    # 3-point planes tried
+    ground_score_samples: int = 1200      # the planes tried are scored on at most this many of them
+    ground_fit_tol_px: float = 0.4        # a sample within this of a plane supports it, px
+    ground_min_inlier_frac: float = 0.15  # the plane must hold this fraction of the samples
+    ground_min_height_m: float = 0.8      # the camera is this high above the ground at least, m
+    ground_max_height_m: float = 2.5      # and at most, m
+    ground_max_tilt_deg: float = 35.0     # largest angle between its normal and the image's down axis (head pitch and roll), deg
     camera_height_m: float = 1.6          # camera above the ground (head-mounted), m
     ground_gradient_frac: float = 0.5     # ground-like if d(disparity)/dy >= frac * B / camera height
     ground_dy_px: int = 3                 # half-span (rows) of the vertical disparity gradient

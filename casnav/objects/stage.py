@@ -1,8 +1,9 @@
 """The objects stage: MotionEstimate + DepthMap -> ranked TrackedObjects and a dense uint16 mask.
 
 Per frame: the moving points -> boxes (mode depth, size prior over f/Z, RANSAC, re-applied to the
-outliers) -> a dense mask grown from each box's points (its bounding box becomes the object's box)
--> tracks (IDs, Kalman position/velocity relative to the ground, approaching, time to contact)
+outliers) -> a dense mask grown from each box's points through depth-consistent pixels, kept off
+the ground (the plane fitted to the disparity map, ``objects.ground``, and a vertical-gradient
+test) (its bounding box, with the points the mask holds, becomes the object's box) -> tracks (IDs, Kalman position/velocity relative to the ground, approaching, time to contact)
 -> urgency ranking; ``nearest`` is the most urgent object's id.
 """
 
@@ -14,7 +15,8 @@ import numpy as np
 
 from casnav.objects.boxes import BoxFit, box_gap_px, find_objects, fits_largest_object
 from casnav.objects.expansion import PointHistory, expansion_ratio, range_rate_from_expansion
-from casnav.objects.mask import grow_object_mask, ground_like, mask_box, object_window
+from casnav.objects.ground import fit_ground_plane, on_ground_plane
+from casnav.objects.mask import extend_to_feet, grow_object_mask, ground_like, mask_box, object_window
 from casnav.objects.params import ObjectParams
 from casnav.objects.ranking import rank_objects
 from casnav.objects.stats import median
@@ -65,6 +67,7 @@ class ObjectTracker:
         """Forget every track (ids restart at 1) and reseed the RANSAC."""
         self.tracker.reset()
         self.rng = np.random.default_rng(self.seed)
+        self.ground_rng = np.random.default_rng(self.seed + 1)  # the ground plane's RANSAC, apart from the boxes'
         self.history = PointHistory(self.params.expansion_frames)
         self._last_moving: dict[int, int] = {}  # track id -> last frame it was flagged moving
         self._frame = 0
@@ -96,6 +99,10 @@ class ObjectTracker:
             if not fits:
                 return [], labels
         blocked = self._blocked(depth, fit_windows, ground) if p.mask_enabled else None
+        plane_ground, plane_blocked = None, None
+        if p.ground_rejection and p.ground_plane and p.mask_enabled:
+            plane_ground = self._plane_ground(depth, fit_windows)
+            plane_blocked = blocked | plane_ground
         groups: list[list[BoxFit]] = []  # fits whose seeds fell into an earlier fit's mask join it
         windows = []
         group_boxes = []  # each group's mask-and-seeds box, px
@@ -114,7 +121,7 @@ class ObjectTracker:
                     groups[k].append(fit)
                     continue
                 label = len(groups) + 1
-                grow_object_mask(depth.depth_m, blocked, labels, seeds, fit.depth_m, label, win, p)
+                self._grow(depth, labels, seeds, fit.depth_m, label, win, blocked, plane_ground, plane_blocked)
                 windows.append(win)
                 mb = mask_box(labels, label, win)
                 sb = (seeds[:, 0].min(), seeds[:, 1].min(), seeds[:, 0].max() + 1, seeds[:, 1].max() + 1)
@@ -131,6 +138,12 @@ class ObjectTracker:
                 sel = labels[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]] == k + 1
                 if int(sel.sum()) >= p.mask_min_px:
                     mb = mask_box(labels, k + 1, windows[k], p.mask_profile_frac)
+                    si = np.rint(seeds).astype(np.int64)
+                    inside = ((si[:, 0] >= 0) & (si[:, 0] < w) & (si[:, 1] >= 0) & (si[:, 1] < h))
+                    inside[inside] = labels[si[inside, 1], si[inside, 0]] == k + 1
+                    if inside.any():  # seeds the mask did not take (ground, another surface) do not widen it
+                        s_in = seeds[inside]
+                        pbox = (s_in[:, 0].min(), s_in[:, 1].min(), s_in[:, 0].max() + 1, s_in[:, 1].max() + 1)
                     box = (min(mb[0], pbox[0]), min(mb[1], pbox[1]), max(mb[2], pbox[2]), max(mb[3], pbox[3]))
                     dwin = depth.depth_m[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]]
                     zobj = median(dwin[sel])
@@ -148,6 +161,25 @@ class ObjectTracker:
             dets.append(Detection(box, zobj, pos, sigma_z, float(np.clip(np.mean(prob[idx]), 0.0, 1.0)),
                                   *(rate if rate is not None else (None, None))))
         return dets, labels
+
+    def _grow(self, depth: DepthMap, labels: np.ndarray, seeds: np.ndarray, depth_m: float, label: int,
+              win: tuple[int, int, int, int], blocked: np.ndarray, plane_ground: np.ndarray | None,
+              plane_blocked: np.ndarray | None) -> None:
+        """Grow one object's mask into ``labels``: kept off the fitted ground plane
+        (``plane_blocked``, None = off) and then continued down to its feet, which lie within the
+        plane's height tolerance; when the plane leaves fewer than ``mask_min_px`` pixels (a stereo
+        map that smears thin legs into the ground), kept off the gradient test's ground alone
+        (``blocked``)."""
+        p = self.params
+        if plane_blocked is not None:
+            n_px = grow_object_mask(depth.depth_m, plane_blocked, labels, seeds, depth_m, label, win, p)
+            if n_px >= p.mask_min_px:
+                extend_to_feet(depth.depth_m, plane_ground, labels, label, win,
+                               int(np.ceil(p.ground_height_m * self.rig.f_px / depth_m)), p)
+                return
+            sub = labels[win[1]:win[3], win[0]:win[2]]
+            sub[sub == label] = 0
+        grow_object_mask(depth.depth_m, blocked, labels, seeds, depth_m, label, win, p)
 
     def _expansion_rate(self, ids: np.ndarray, pts: np.ndarray, range_m: float, t_s: float):
         """(range rate m/s, 1-sigma) of an object from the expansion of its points ``pts`` (K, 2)
@@ -228,13 +260,26 @@ class ObjectTracker:
                 max(wi[2] for wi in windows), max(wi[3] for wi in windows))
 
     def _ground(self, depth: DepthMap, windows) -> np.ndarray:
-        """(H, W) bool: ground-like pixels (``ground_like``), computed only inside the bounding box
-        of the windows (no object reaches elsewhere)."""
+        """(H, W) bool: ground-like pixels by the vertical disparity gradient (``ground_like``),
+        computed only inside the bounding box of the windows (no object reaches elsewhere)."""
         h, w = depth.depth_m.shape
         ground = np.zeros((h, w), bool)
         x0, y0, x1, y1 = self._span(windows)
         if x1 > x0 and y1 > y0:
             ground[y0:y1, x0:x1] = ground_like(depth.disparity_px, self.rig.baseline_m, self.params, (x0, y0, x1, y1))
+        return ground
+
+    def _plane_ground(self, depth: DepthMap, windows) -> np.ndarray:
+        """(H, W) bool: pixels on the ground plane fitted to this frame's disparity map
+        (``objects.ground``), inside the bounding box of the windows; none without a plane."""
+        h, w = depth.depth_m.shape
+        ground = np.zeros((h, w), bool)
+        x0, y0, x1, y1 = self._span(windows)
+        if x1 > x0 and y1 > y0:
+            plane = fit_ground_plane(depth.disparity_px, self.rig.f_px, self.rig.cx, self.rig.cy,
+                                     self.rig.baseline_m, self.ground_rng, self.params)
+            if plane is not None:
+                ground[y0:y1, x0:x1] = on_ground_plane(depth.disparity_px, plane, (x0, y0, x1, y1), self.params)
         return ground
 
     def _blocked(self, depth: DepthMap, windows, ground: np.ndarray | None) -> np.ndarray:

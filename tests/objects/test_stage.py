@@ -1,9 +1,11 @@
 import cv2
+import pytest
 import numpy as np
 
 from casnav.objects.params import ObjectParams
 from casnav.objects.stage import ObjectTracker
 from casnav.objects.tracking import box_iou
+from casnav.types import DepthMap
 from tests.objects import synth
 
 FPS = 15.0
@@ -218,3 +220,35 @@ def test_false_moving_points_on_the_ground_are_no_object(rng):
         assert box_iou(frame.objects[0].box, rect) > 0.6
     # without the test the patch is an object (or widens the person's box)
     assert any(len(f.objects) > 1 or box_iou(f.objects[0].box, r) < 0.6 for f, r in frames(ObjectParams(ground_max_frac=1.0)))
+
+
+
+def _terraced(depth, rect):
+    """The DepthMap with the background's disparity rounded to whole pixels (outside ``rect``), as
+    a matcher's ground comes out in flat terraces: the local gradient test sees no slope there."""
+    d = depth.disparity_px.copy()
+    x0, y0, x1, y1 = rect
+    q = np.maximum(np.round(d), 0.05)
+    q[y0:y1, x0:x1] = d[y0:y1, x0:x1]
+    q = q.astype(np.float32)
+    fb = synth.F_PX * synth.BASELINE_M
+    z = (fb / q).astype(np.float32)
+    return DepthMap(q, z, (z ** 2 * 0.25 / fb).astype(np.float32), depth.confidence)
+
+
+@pytest.mark.parametrize("plane", [True, False])
+def test_ground_plane_keeps_the_mask_off_terraced_ground(rng, plane):
+    # a person at 6 m whose legs move, on ground whose disparity is in 1 px terraces: the fitted
+    # plane finds the ground pixels at the feet, the vertical-gradient test alone lets the mask in
+    person = synth.Mover(x_m=0.3, z_m=6.0, width_m=0.6, height_m=1.75, vx_mps=0.8, moving_part=(0.6, 1.0))
+    tracker = ObjectTracker(synth.rig(), ObjectParams(ground_plane=plane), seed=3)
+    for t, motion, depth, truth in synth.walk([person], 5, FPS, 0.0, 0.0, rng):
+        frame = tracker.update(motion, _terraced(depth, truth[0][2]), t)
+    x0, y0, x1, y1 = truth[0][2]
+    got = frame.mask == frame.objects[0].id
+    outside = (got.sum() - got[y0:y1, x0:x1].sum()) / got.sum()
+    if plane:
+        assert outside < 0.05, outside
+        assert box_iou(frame.objects[0].box, truth[0][2]) > 0.8
+    else:
+        assert outside > 0.15, outside
