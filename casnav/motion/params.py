@@ -32,9 +32,11 @@ class MotionParams:
     lk_max_iterations: int = 10        # LK iterations per level
     lk_epsilon_px: float = 0.01        # LK convergence threshold, px
     fb_max_error_px: float = 0.5       # forward–backward check: max round-trip error, px
+                                       # (0.7 / 1.0: e2e recall 0.632 -> 0.655 / 0.662 but false alarms 13.9 -> 20.4 / 21.4 per min)
     border_px: float = 3.0             # tracks closer than this to the image edge are dropped
     replenish_below: float = 0.75      # re-detect when fewer than this fraction of the tracks after the last detection remain
-    replenish_every_frames: int = 5    # ... and at least every this many frames
+                                       # (0.9: e2e F1 0.755 -> 0.726, false alarms 13.9 -> 30 per min)
+    replenish_every_frames: int = 5    # ... and at least every this many frames (3: F1 0.727, false alarms 24.6 per min)
     focus_prob: float = 0.5            # tracks with moving_prob above this are focus points: corners are added densely around them
     focus_radius_px: float = 20.0      # radius around a focus point where denser corners are detected, px
     focus_min_distance_px: float = 3.0  # corner spacing (and "already tracked" radius) there, px
@@ -70,6 +72,7 @@ class MotionParams:
     # ---------------------------------------------------------------- temporal evidence (per-track log-odds)
     prior_moving: float = 0.05         # prior probability that a new track moves independently
     moving_sigma_ratio: float = 3.0    # an independent mover's residual spread, in units of the static sigma
+                                       # (2.0 / 2.5: e2e F1 0.781 -> 0.754 / 0.777, false alarms 9.6 -> 16.1 / 11.8 per min)
     max_frame_evidence: float = 2.0    # clip of one frame's log-likelihood ratio (one frame cannot raise a point)
     min_prob: float = 0.01             # log-odds floor (lets a point that starts moving be found quickly)
     max_prob: float = 0.99             # log-odds ceiling (lets a point that stops moving be released)

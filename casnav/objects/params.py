@@ -34,19 +34,23 @@ class ObjectParams:
 
     # --- box: physical size prior over f/Z ------------------------------------------------------
     prior_width_m: float = 1.6            # RANSAC window width, m: a car head-on; wider movers merge
-                                          # (1.2: F1 0.755 -> 0.714, sim 101+102)
+                                          # (1.2: F1 0.755 -> 0.714, sim 101+102; 2.0 / 2.5 with the
+                                          # ground plane: F1 0.781 -> 0.789 / 0.784 but false alarms
+                                          # 9.6 -> 13.9 / 16.1 per min)
     prior_height_m: float = 1.8           # RANSAC window height, m
     max_width_m: float = 5.5              # largest object (a car side-on); bounds mask growth, m
     max_height_m: float = 3.0             # largest object height (van, bus front), m
     ransac_iterations: int = 60           # random 3-point centroids tried per object
     merge_gap_m: float = 0.5              # boxes closer than this (metric gap at their depth) merge
+                                          # (1.0 / 1.5: F1 0.781 -> 0.776 on sim 101+102)
 
     # --- dense mask -----------------------------------------------------------------------------
     mask_enabled: bool = True             # grow a dense whole-object mask from the moving points
     mask_margin_x_m: float = 0.3          # the mask may extend this far left/right of its moving
                                           # points, metres: about a person's half-width (shoulder
                                           # width ~0.5 m); wider leaks along smoothed stereo edges
-                                          # (0.5: F1 0.755 -> 0.735, FA 13.9 -> 19.3/min)
+                                          # (0.5: F1 0.755 -> 0.735, FA 13.9 -> 19.3/min; with the
+                                          # ground plane 0.5 / 0.8: F1 0.781 -> 0.777 / 0.769)
     mask_margin_y_m: float = 1.2          # and this far above/below them (a body above moving legs)
     mask_depth_range_m: float = 3.5       # the mask may span ± this around the mode depth (a car's
                                           # side seen obliquely spans its length), metres
