@@ -190,6 +190,11 @@ COARSE_BIN_PX = 0.125  # coarse-to-fine percentiles are read off histograms with
 
 
 MIN_BLOCKS_PER_THREAD = 2  # smaller images (e.g. the coarse pass) run on one thread: hand-overs cost more
+# a coarse pass of fewer row blocks than this per thread runs on the calling thread, overlapped
+# with the full-size input preparation on a worker (2 threads, Middlebury pairs 320 px wide, 8-9
+# coarse blocks: speed-up 1.08-1.39 -> 1.24-1.44; 640 px wide, 14-18 coarse blocks: the coarse
+# pass split over the threads is as fast or faster, 1.50-1.69 against 1.50-1.62 overlapped)
+OVERLAP_MAX_COARSE_BLOCKS = 6
 BLOCK_FIXED_WORK = 2.0  # per-block work independent of its disparity range, in disparities
 
 
@@ -244,12 +249,14 @@ class BTDPMatcher:
         if self._coarse is not None:
             self._coarse.close()
 
-    def coarse_bounds(self, left_gray: np.ndarray, right_gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def coarse_bounds(self, left_gray: np.ndarray, right_gray: np.ndarray,
+                      parallel: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Per row block (LANES rows) disparity range [lo, hi) px for the full-resolution DP, from
         a full-range BT-DP of the pair at 1/COARSE_SCALE size: the block's rows (±
         coarse_row_margin_px) of the valid coarse disparities, scaled up, from their
         coarse_percentile-th percentile − coarse_margin_px to their (100 − coarse_percentile)-th
-        + coarse_margin_px; the full range where the coarse pass has no valid pixel."""
+        + coarse_margin_px; the full range where the coarse pass has no valid pixel. ``parallel``:
+        the coarse pass may use the matcher's threads (else it runs on the calling thread)."""
         p = self.params
         h, w = left_gray.shape
         nd = int(p.ndisp)
@@ -258,7 +265,7 @@ class BTDPMatcher:
         rc = cv2.resize(right_gray, size, interpolation=cv2.INTER_AREA)
         if self._coarse is None:
             self._coarse = BTDPMatcher(replace(p, fill=False, ndisp=max(2, -(-nd // COARSE_SCALE) + 1)))
-        dc = self._coarse.compute(lc, rc)[0] * np.float32(w / size[0])
+        dc = self._coarse.compute(lc, rc, parallel)[0] * np.float32(w / size[0])
         n_blocks = -(-h // K.LANES)
         lo = np.zeros(n_blocks, np.int64)
         hi = np.full(n_blocks, nd, np.int64)
@@ -310,7 +317,8 @@ class BTDPMatcher:
         right = self._prep[1] = right_job.result()
         return left, right, jump_job.result()
 
-    def _raw(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None, inputs=None) -> RawDP:
+    def _raw(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None, inputs=None,
+             parallel: bool = True) -> RawDP:
         p = self.params
         h, w = left_gray.shape
         nd = int(p.ndisp)
@@ -329,7 +337,7 @@ class BTDPMatcher:
             raise ValueError(f"bounds must be two ({n_blocks},) int arrays with 0 <= lo < hi <= ndisp")
         blk_lo, blk_hi = group_bounds(blk_lo, blk_hi)
         (l2, lmin, lmax), (r2, rmin, rmax), jump = (
-            inputs if inputs is not None else self._inputs(left_gray, right_gray, hp))
+            inputs if inputs is not None else self._inputs(left_gray, right_gray, hp, parallel))
         if self._out is None or self._out[0].shape != (w, hp):  # reused: the results are copies
             self._out = (np.empty((w, hp), np.float32), np.empty((w, hp), np.uint8),
                          np.empty((w, hp), np.float32))
@@ -338,7 +346,7 @@ class BTDPMatcher:
         ks = float(round(p.kappa_slant * u)) if p.kappa_slant >= 0 else -1.0
         start = float(round(p.kappa_occ * u))
 
-        spans = _blocks(n_blocks, p.threads, blk_hi - blk_lo)
+        spans = _blocks(n_blocks, p.threads if parallel else 1, blk_hi - blk_lo)
         need = K.work_size(w, nd)
         if len(self._work) < len(spans) or any(a.size < need for a in self._work[:len(spans)]):
             self._work = [np.empty(need, np.float32) for _ in spans]
@@ -352,22 +360,36 @@ class BTDPMatcher:
         return RawDP(cv2.transpose(disp)[:h], (flags & K.FLAG_ON_PATH) > 0, (flags & K.FLAG_LR_OK) > 0,
                      margin)
 
-    def compute(self, left_gray: np.ndarray, right_gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(disparity_px (H, W) float32 NaN = invalid, confidence (H, W) float32 in [0, 1])."""
+    def compute(self, left_gray: np.ndarray, right_gray: np.ndarray,
+                parallel: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(disparity_px (H, W) float32 NaN = invalid, confidence (H, W) float32 in [0, 1]).
+        ``parallel``: use the matcher's threads (False: everything on the calling thread; the maps
+        are the same either way)."""
         p = self.params
-        c2f = p.coarse_to_fine and left_gray.shape[1] >= max(p.coarse_min_width_px, COARSE_MIN_WIDTH_PX)
-        bounds = self.coarse_bounds(left_gray, right_gray) if c2f else None
-        raw = self.raw(left_gray, right_gray, bounds)
         h = left_gray.shape[0]
+        c2f = p.coarse_to_fine and left_gray.shape[1] >= max(p.coarse_min_width_px, COARSE_MIN_WIDTH_PX)
+        pool = self._pool if parallel else None
+        if c2f and pool is not None and -(-h // (COARSE_SCALE * K.LANES)) < OVERLAP_MAX_COARSE_BLOCKS * p.threads:
+            # a small coarse pass splits badly over the threads: it runs alone on this thread while
+            # a worker prepares the full-size kernel images, which do not depend on it
+            with self._lock:
+                hp = -(-h // K.LANES) * K.LANES
+                inputs = pool.submit(self._inputs, left_gray, right_gray, hp, False)
+                bounds = self.coarse_bounds(left_gray, right_gray, parallel=False)
+                raw = self._raw(left_gray, right_gray, bounds, inputs.result())
+        else:
+            bounds = self.coarse_bounds(left_gray, right_gray, parallel) if c2f else None
+            with self._lock:
+                raw = self._raw(left_gray, right_gray, bounds, parallel=parallel)
         if p.segment_smoothing:  # (segments span the image: one band)
             disp, conf = _post_rows(raw, p, 0, h)
             from casnav.stereo.segmentation import segment_smooth
             disp = segment_smooth(disp, left_gray, p)
             return (fill_holes(disp) if p.fill else disp), conf
-        if self._pool is None or h < 2 * MIN_BLOCKS_PER_THREAD * K.LANES:
+        if pool is None or h < 2 * MIN_BLOCKS_PER_THREAD * K.LANES:
             return _post_rows(raw, p, 0, h)
         mid = h // 2  # two bands in parallel: the same maps (each band sees its median context)
-        top = self._pool.submit(_post_rows, raw, p, 0, mid)
+        top = pool.submit(_post_rows, raw, p, 0, mid)
         bottom = _post_rows(raw, p, mid, h)
         (d0, c0), (d1, c1) = top.result(), bottom
         return np.concatenate([d0, d1]), np.concatenate([c0, c1])

@@ -116,6 +116,21 @@ def test_threads_give_identical_maps(rng):
         m2.close()
 
 
+@pytest.mark.parametrize("h,w", [(240, 320), (400, 640)])
+def test_coarse_to_fine_maps_do_not_depend_on_threads(rng, h, w):
+    # 320x240: the coarse pass runs on the caller while a worker prepares the full-size images;
+    # 640x400: the coarse pass itself is split over the threads
+    left, right, _, _ = layered_pair(rng, h=h, w=w, d_bg=6, d_fg=20, fg=(w // 3, w // 2))
+    p = replace(DepthParams(), ndisp=32)
+    m1, m2 = BTDPMatcher(p), BTDPMatcher(replace(p, threads=2))
+    a = m1.compute(left, right)
+    for b in (m2.compute(left, right), m2.compute(left, right, parallel=False), m2.compute(left, right)):
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+    m1.close()
+    m2.close()
+
+
 def test_kernel_releases_the_gil():
     assert K.scanline_dp_blocks.targetoptions.get("nogil") is True
 
