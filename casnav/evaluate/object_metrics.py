@@ -20,6 +20,9 @@ Definitions (all per processed frame; ``EvalParams`` holds the named thresholds)
 * **Depth error**: |depth_det - depth_gt| / depth_gt over TPs (GT depth: median of visible pixels).
 * **False alarms**: an FP run = consecutive processed frames in which the same detection id is a
   FP; false alarms per minute = number of runs / clip duration in minutes.
+* **Recall within the warning range**: recall over the counted GT objects with depth ≤
+  ``warn_range_m`` (the objects a wearer must hear about; far ones weigh as much in the overall
+  recall).
 * **Delay**: per GT object, from the first frame in which it is counted and within
   ``warn_range_m`` (or the clip's first frame, if it already is) to its first TP at or after
   that frame, seconds; objects never detected after entering are counted as missed warnings.
@@ -155,6 +158,8 @@ class ObjectScores:
     missed_warnings: int = 0
     depth_errors_rel: tuple[float, ...] = ()
     delays_s: tuple[float, ...] = ()
+    warn_range_counted: int = 0     # counted GT object-frames within warn_range_m
+    warn_range_tp: int = 0          # ... of them matched by a detection
 
     def __add__(self, o: "ObjectScores") -> "ObjectScores":
         return ObjectScores(self.frames + o.frames, self.duration_s + o.duration_s, self.tp + o.tp,
@@ -162,7 +167,8 @@ class ObjectScores:
                             self.nearest_hits + o.nearest_hits, self.false_alarms + o.false_alarms,
                             self.approach_scored + o.approach_scored, self.approach_correct + o.approach_correct,
                             self.missed_warnings + o.missed_warnings, self.depth_errors_rel + o.depth_errors_rel,
-                            self.delays_s + o.delays_s)
+                            self.delays_s + o.delays_s, self.warn_range_counted + o.warn_range_counted,
+                            self.warn_range_tp + o.warn_range_tp)
 
     @property
     def precision(self):
@@ -171,6 +177,10 @@ class ObjectScores:
     @property
     def recall(self):
         return self.tp / (self.tp + self.fn) if self.tp + self.fn else None
+
+    @property
+    def recall_within_warn_range(self):
+        return self.warn_range_tp / self.warn_range_counted if self.warn_range_counted else None
 
     @property
     def f1(self):
@@ -201,6 +211,8 @@ class ObjectScores:
         r = (lambda v: None if v is None else round(float(v), 4))
         return {"precision": r(self.precision), "recall": r(self.recall), "f1": r(self.f1),
                 "tp": self.tp, "fp": self.fp, "fn": self.fn,
+                "recall_within_warn_range": r(self.recall_within_warn_range),
+                "warn_range_counted": self.warn_range_counted,
                 "nearest_hit_rate": r(self.nearest_hit_rate), "nearest_frames": self.nearest_frames,
                 "median_depth_error_rel": r(self.median_depth_error_rel),
                 "false_alarms": self.false_alarms, "false_alarms_per_min": r(self.false_alarms_per_min),
@@ -228,10 +240,13 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
         cur = set(m.fp)
         runs += len(cur - prev_fp)
         prev_fp = cur
-    depth_err, appr_n, appr_ok = [], 0, 0
+    depth_err, appr_n, appr_ok, warn_n, warn_tp = [], 0, 0, 0, 0
     for k, (fr, m) in enumerate(zip(frames, matches)):
         gt_by_id = {o.id: o for o in fr.gt}
         det_by_id = {int(d["id"]): d for d in fr.detections}
+        in_range = {gid for gid in m.counted if gt_by_id[gid].depth_m <= params.warn_range_m}
+        warn_n += len(in_range)
+        warn_tp += sum(1 for gid, _, _ in m.matches if gid in in_range)
         for gid, did, _ in m.matches:
             g, d = gt_by_id[gid], det_by_id[did]
             if math.isfinite(g.depth_m) and g.depth_m > 0:
@@ -260,5 +275,6 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
     scores = ObjectScores(frames=len(frames), duration_s=float(duration_s), tp=tp, fp=fp, fn=fn,
                           nearest_frames=len(near), nearest_hits=int(sum(near)), false_alarms=runs,
                           approach_scored=appr_n, approach_correct=appr_ok, missed_warnings=missed,
-                          depth_errors_rel=tuple(depth_err), delays_s=tuple(delays))
+                          depth_errors_rel=tuple(depth_err), delays_s=tuple(delays),
+                          warn_range_counted=warn_n, warn_range_tp=warn_tp)
     return scores, matches

@@ -1,6 +1,7 @@
 import pytest
 
 from casnav.evaluate.object_metrics import FrameRecord, score_objects
+from casnav.evaluate.object_metrics import ObjectScores as ObjectScoresType
 from casnav.evaluate.params import EvalParams
 from casnav.types import GTObject
 
@@ -111,3 +112,19 @@ def test_nearest_is_most_urgent_by_ttc():
     assert all(mm.gt_nearest == 2 for mm in m)
     assert s.nearest_hit_rate == 1.0
     assert s.approach_accuracy == 1.0
+
+
+def test_recall_within_the_warning_range():
+    # an object at 5 m missed, one at 15 m found in 10 frames: recall 0.5, within 10 m 0.0
+    frames = []
+    for k in range(10):
+        g = (gt(1, (100, 50, 140, 130), 5.0), gt(2, (200, 80, 220, 110), 15.0))
+        frames.append(FrameRecord(k, k / FPS, g, (det(8, (200, 80, 220, 110), 15.0),), 8))
+    s, _ = score_objects(frames, 1.0)
+    assert s.recall == pytest.approx(0.5)
+    assert s.warn_range_counted == 10 and s.recall_within_warn_range == 0.0
+    assert (s + s).recall_within_warn_range == 0.0 and (s + s).warn_range_counted == 20
+    assert s.to_dict()["recall_within_warn_range"] == 0.0
+    s2, _ = score_objects(frames, 1.0, EvalParams(warn_range_m=20.0))
+    assert s2.recall_within_warn_range == pytest.approx(0.5)
+    assert ObjectScoresType().recall_within_warn_range is None
