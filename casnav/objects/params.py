@@ -69,10 +69,10 @@ class ObjectParams:
     ground_plane: bool = True             # masks also stay off pixels near a plane fitted to the
                                           # disparity map (objects/ground.py; a group's rejection
                                           # above keeps the gradient test). Sim 101+102 / 201+202:
-                                          # F1 0.755 -> 0.781 / 0.812 -> 0.818, false alarms 13.9 ->
-                                          # 9.6 / 10.7 -> 10.7 per min, pixel F 0.267 -> 0.296 /
-                                          # 0.271 -> 0.312 (with the feet put back and the box from
-                                          # the points the mask holds)
+                                          # F1 0.755 -> 0.775 / 0.812 -> 0.829, false alarms 13.9 ->
+                                          # 10.7 / 10.7 -> 8.6 per min, pixel F 0.267 -> 0.294 /
+                                          # 0.271 -> 0.310 (with the feet put back and ground seeds
+                                          # left out of the box)
     ground_height_m: float = 0.15         # pixels less than this above the plane are ground, m (a curb;
                                           # 0.08 / 0.25: F1 0.761 / 0.764 on 101+102)
     ground_disparity_sigma_px: float = 0.2  # dense disparity 1-sigma for that height's precision, px

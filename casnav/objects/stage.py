@@ -103,6 +103,7 @@ class ObjectTracker:
         if p.ground_rejection and p.ground_plane and p.mask_enabled:
             plane_ground = self._plane_ground(depth, fit_windows)
             plane_blocked = blocked | plane_ground
+        ground_px = ground if plane_ground is None else ground | plane_ground  # (H, W) bool or None
         groups: list[list[BoxFit]] = []  # fits whose seeds fell into an earlier fit's mask join it
         windows = []
         group_boxes = []  # each group's mask-and-seeds box, px
@@ -138,11 +139,9 @@ class ObjectTracker:
                 sel = labels[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]] == k + 1
                 if int(sel.sum()) >= p.mask_min_px:
                     mb = mask_box(labels, k + 1, windows[k], p.mask_profile_frac)
-                    si = np.rint(seeds).astype(np.int64)
-                    inside = ((si[:, 0] >= 0) & (si[:, 0] < w) & (si[:, 1] >= 0) & (si[:, 1] < h))
-                    inside[inside] = labels[si[inside, 1], si[inside, 0]] == k + 1
-                    if inside.any():  # seeds the mask did not take (ground, another surface) do not widen it
-                        s_in = seeds[inside]
+                    keep = self._box_seeds(seeds, labels, k + 1, ground_px)
+                    if keep.any():  # seeds on the ground that the mask did not take do not widen it
+                        s_in = seeds[keep]
                         pbox = (s_in[:, 0].min(), s_in[:, 1].min(), s_in[:, 0].max() + 1, s_in[:, 1].max() + 1)
                     box = (min(mb[0], pbox[0]), min(mb[1], pbox[1]), max(mb[2], pbox[2]), max(mb[3], pbox[3]))
                     dwin = depth.depth_m[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]]
@@ -161,6 +160,21 @@ class ObjectTracker:
             dets.append(Detection(box, zobj, pos, sigma_z, float(np.clip(np.mean(prob[idx]), 0.0, 1.0)),
                                   *(rate if rate is not None else (None, None))))
         return dets, labels
+
+    @staticmethod
+    def _box_seeds(seeds: np.ndarray, labels: np.ndarray, label: int, ground: np.ndarray | None) -> np.ndarray:
+        """(K,) bool: the seeds (K, 2) px that span the object's box: all but those on ``ground``
+        pixels (falsely flagged ground texture next to a person) that its mask ``label`` did not
+        take. ground: (H, W) bool or None (then all)."""
+        keep = np.ones(len(seeds), bool)
+        if ground is None:
+            return keep
+        h, w = labels.shape
+        si = np.rint(seeds).astype(np.int64)
+        ok = (si[:, 0] >= 0) & (si[:, 0] < w) & (si[:, 1] >= 0) & (si[:, 1] < h)
+        y, x = si[ok, 1], si[ok, 0]
+        keep[ok] = (labels[y, x] == label) | ~ground[y, x]
+        return keep
 
     def _grow(self, depth: DepthMap, labels: np.ndarray, seeds: np.ndarray, depth_m: float, label: int,
               win: tuple[int, int, int, int], blocked: np.ndarray, plane_ground: np.ndarray | None,
