@@ -252,3 +252,19 @@ def test_ground_plane_keeps_the_mask_off_terraced_ground(rng, plane):
         assert box_iou(frame.objects[0].box, truth[0][2]) > 0.8
     else:
         assert outside > 0.15, outside
+
+
+def test_box_seeds_leave_out_only_ground_seeds_outside_the_mask():
+    labels = np.zeros((40, 60), np.uint16)
+    labels[5:25, 10:20] = 2
+    ground = np.zeros((40, 60), bool)
+    ground[30:, :] = True
+    seeds = np.array([[15.0, 10.0],    # in the mask
+                      [40.0, 10.0],    # outside it, not ground: the object's own (a car's body)
+                      [15.0, 35.0],    # outside it, on the ground: left out
+                      [15.0, 28.0]])   # in neither
+    keep = ObjectTracker._box_seeds(seeds, labels, 2, ground)
+    assert keep.tolist() == [True, True, False, True]
+    assert ObjectTracker._box_seeds(seeds, labels, 2, None).all()
+    labels[35, 15] = 2                 # a ground pixel the mask took (the feet) keeps its seed
+    assert ObjectTracker._box_seeds(seeds, labels, 2, ground)[2]
