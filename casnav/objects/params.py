@@ -140,3 +140,18 @@ class ObjectParams:
                                           # least spread of a pair's distance ratio)
     expansion_max_points: int = 40        # at most this many of an object's points (evenly spaced)
                                           # form the pairs (cost ∝ points²; 40 = 780 pairs)
+
+    def __post_init__(self) -> None:
+        checks = (
+            (self.ground_grid_px >= 1, "ground_grid_px must be >= 1"),
+            (self.ground_score_samples >= 1, "ground_score_samples must be >= 1"),
+            (self.ground_ransac_iterations >= 1, "ground_ransac_iterations must be >= 1"),
+            (self.ground_height_m > 0, "ground_height_m must be > 0"),
+            (self.ground_fit_tol_px > 0, "ground_fit_tol_px must be > 0"),
+            (0 < self.ground_min_height_m < self.ground_max_height_m,
+             "ground_min_height_m and ground_max_height_m need 0 < min < max"),
+            (0 <= self.ground_max_tilt_deg < 90, "ground_max_tilt_deg must be in [0, 90)"),
+        )
+        for ok, msg in checks:
+            if not ok:
+                raise ValueError(f"ObjectParams: {msg}")

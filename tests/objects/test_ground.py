@@ -82,3 +82,11 @@ def test_no_plane_without_a_ground(rng):
     side = 1.0 + 0.03 * xx  # a side wall: its normal is horizontal
     assert fit_ground_plane(side, F_PX, CX, CY, B_M, rng) is None
     assert fit_ground_plane(np.full((H, W), np.nan, np.float32), F_PX, CX, CY, B_M, rng) is None
+
+
+@pytest.mark.parametrize("field,value", [("ground_grid_px", 0), ("ground_score_samples", 0),
+                                         ("ground_ransac_iterations", 0), ("ground_height_m", 0.0),
+                                         ("ground_min_height_m", 3.0), ("ground_max_tilt_deg", 90.0)])
+def test_bad_ground_parameters_are_refused(field, value):
+    with pytest.raises(ValueError, match=field):
+        ObjectParams(**{field: value})
