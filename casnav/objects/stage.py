@@ -3,8 +3,9 @@
 Per frame: the moving points -> boxes (mode depth, size prior over f/Z, RANSAC, re-applied to the
 outliers) -> a dense mask grown from each box's points through depth-consistent pixels, kept off
 the ground (the plane fitted to the disparity map, ``objects.ground``, and a vertical-gradient
-test) (its bounding box, with the points the mask holds, becomes the object's box) -> tracks (IDs, Kalman position/velocity relative to the ground, approaching, time to contact)
--> urgency ranking; ``nearest`` is the most urgent object's id.
+test); its bounding box and the points not left on the ground become the object's box -> tracks
+(IDs, Kalman position/velocity relative to the ground, approaching, time to contact) -> urgency
+ranking; ``nearest`` is the most urgent object's id.
 """
 
 from __future__ import annotations
