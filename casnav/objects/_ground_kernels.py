@@ -5,21 +5,6 @@ from numba import njit
 
 
 @njit(nogil=True, cache=True)
-def count_inliers(planes, x, y, d, stride, tol_px, counts):
-    """counts[k] = number of samples i = 0, stride, 2·stride, … with
-    |planes[k, 0]·x[i] + planes[k, 1]·y[i] + planes[k, 2] − d[i]| ≤ tol_px.
-    planes: (K, 3) float64; x, y, d: (N,) float64 px; counts: (K,) int64 out."""
-    n = d.shape[0]
-    for k in range(planes.shape[0]):
-        a, b, c = planes[k, 0], planes[k, 1], planes[k, 2]
-        m = 0
-        for i in range(0, n, stride):
-            if abs(a * x[i] + b * y[i] + c - d[i]) <= tol_px:
-                m += 1
-        counts[k] = m
-
-
-@njit(nogil=True, cache=True)
 def inlier_normal_equations(a, b, c, x, y, d, tol_px, ata, atb):
     """Least-squares normal equations of the plane through the samples within tol_px of the plane
     (a, b, c): ata (3, 3) = Σ u uᵀ, atb (3,) = Σ u·d with u = (x, y, 1), float64 out; returns
@@ -64,3 +49,42 @@ def ground_mask(disparity_px, a, b, c, height_m, sigma_px, tol_m, x0, y0, x1, y1
             if g > 0 and dv > 0 and height_m * sigma_px <= tol_m * dv:
                 ok = abs(height_m * (dv - g)) <= tol_m * dv
             out[yy - y0, xx - x0] = ok
+
+
+@njit(nogil=True, cache=True)
+def best_plane(x, y, d, tri, f_px, cx, cy, baseline_m, min_height_m, max_height_m, min_cos_down,
+               stride, tol_px, plane):
+    """RANSAC scoring of 3-point planes d = a·x + b·y + c through the samples tri[k] (K, 3) int64
+    of (x, y, d) (N,) float64: a plane qualifies when the camera lies min_height_m..max_height_m
+    from it and the cosine between its normal and the image's down axis is at least
+    min_cos_down; its score is the number of samples i = 0, stride, 2·stride, … within tol_px.
+    plane: (3,) float64 out, the best qualifying plane (the first of equal scores); returns its
+    score, −1 when none qualifies (degenerate samples never do)."""
+    best = -1
+    for k in range(tri.shape[0]):
+        i, j, m = tri[k, 0], tri[k, 1], tri[k, 2]
+        # Cramer's rule on [[x, y, 1]] (a, b, c) = d for the three samples
+        det = (x[i] * (y[j] - y[m]) - y[i] * (x[j] - x[m]) + (x[j] * y[m] - x[m] * y[j]))
+        if abs(det) < 1e-9:
+            continue
+        a = (d[i] * (y[j] - y[m]) - y[i] * (d[j] - d[m]) + (d[j] * y[m] - d[m] * y[j])) / det
+        b = (x[i] * (d[j] - d[m]) - d[i] * (x[j] - x[m]) + (x[j] * d[m] - x[m] * d[j])) / det
+        c = (x[i] * (y[j] * d[m] - y[m] * d[j]) - y[i] * (x[j] * d[m] - x[m] * d[j])
+             + d[i] * (x[j] * y[m] - x[m] * y[j])) / det
+        cz = (c + a * cx + b * cy) / f_px
+        q = (a * a + b * b + cz * cz) ** 0.5  # = B / height
+        if not q > 0:
+            continue
+        h = baseline_m / q
+        if h < min_height_m or h > max_height_m or b / q < min_cos_down:
+            continue
+        n_in = 0
+        for s in range(0, d.shape[0], stride):
+            if abs(a * x[s] + b * y[s] + c - d[s]) <= tol_px:
+                n_in += 1
+        if n_in > best:
+            best = n_in
+            plane[0] = a
+            plane[1] = b
+            plane[2] = c
+    return best

@@ -74,25 +74,15 @@ def fit_ground_plane(disparity_px: np.ndarray, f_px: float, cx: float, cy: float
     d = sub[ys, xs].astype(np.float64)
     x = xs.astype(np.float64) * g
     y = ys.astype(np.float64) * g
-    A = np.column_stack((x, y, np.ones(n)))
     cos_min = float(np.cos(np.radians(p.ground_max_tilt_deg)))
     tri = rng.integers(0, n, size=(int(p.ground_ransac_iterations), 3))
-    M = A[tri]                                                  # (K, 3, 3) the hypotheses' samples
-    ok = np.abs(np.linalg.det(M)) >= 1e-9
-    if not ok.any():
-        return None
-    planes = np.linalg.solve(M[ok], d[tri[ok]][..., None])[..., 0]  # (K', 3) a, b, c
-    h, cos_down = plane_heights_m(planes, f_px, cx, cy, baseline_m)
-    planes = planes[(p.ground_min_height_m <= h) & (h <= p.ground_max_height_m) & (cos_down >= cos_min)]
-    if len(planes) == 0:
-        return None
     step = max(1, -(-n // int(p.ground_score_samples)))  # hypotheses are scored on a subset
-    counts = np.empty(len(planes), np.int64)
-    K.count_inliers(np.ascontiguousarray(planes), x, y, d, step, float(p.ground_fit_tol_px), counts)
-    k = int(np.argmax(counts))  # the first of the best
-    if counts[k] < p.ground_min_inlier_frac * len(range(0, n, step)):
+    best = np.empty(3)
+    count = K.best_plane(x, y, d, tri, float(f_px), float(cx), float(cy), float(baseline_m),
+                         float(p.ground_min_height_m), float(p.ground_max_height_m), cos_min, step,
+                         float(p.ground_fit_tol_px), best)
+    if count < 0 or count < p.ground_min_inlier_frac * len(range(0, n, step)):
         return None
-    best = planes[k]
     ata, atb = np.empty((3, 3)), np.empty(3)
     K.inlier_normal_equations(*(float(v) for v in best), x, y, d, float(p.ground_fit_tol_px), ata, atb)
     refined = np.linalg.solve(ata, atb) if abs(np.linalg.det(ata)) > 1e-9 else best

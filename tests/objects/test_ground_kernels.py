@@ -1,17 +1,7 @@
 import numpy as np
 
-from casnav.objects._ground_kernels import count_inliers, ground_mask, inlier_normal_equations
-
-
-def test_count_inliers_equals_numpy(rng):
-    x, y = rng.uniform(0, 320, 500), rng.uniform(0, 240, 500)
-    d = 0.01 * x + 0.05 * y - 4 + rng.normal(0, 0.3, 500)
-    planes = np.array([[0.01, 0.05, -4.0], [0.0, 0.05, -4.0], [0.0, 0.0, 1.0]]) + rng.normal(0, 1e-3, (3, 3))
-    for stride in (1, 3):
-        counts = np.empty(3, np.int64)
-        count_inliers(planes, x, y, d, stride, 0.4, counts)
-        ref = [(np.abs(p[0] * x[::stride] + p[1] * y[::stride] + p[2] - d[::stride]) <= 0.4).sum() for p in planes]
-        assert counts.tolist() == ref
+from casnav.objects._ground_kernels import best_plane, ground_mask, inlier_normal_equations
+from casnav.objects.ground import plane_heights_m
 
 
 def test_inlier_normal_equations_equal_least_squares(rng):
@@ -47,3 +37,33 @@ def test_ground_mask_equals_the_height_test(rng):
                                          and abs(height * (dv - g) / dv) <= tol)
     assert np.array_equal(out, ref)
     assert 0 < ref.sum() < ref.size
+
+
+def test_best_plane_equals_solving_each_sample_with_numpy(rng):
+    f, cx, cy, b_m = 220.0, 160.0, 120.0, 0.075
+    n = 600
+    x, y = rng.uniform(0, 320, n).round(), rng.uniform(0, 240, n).round()
+    ground = rng.random(n) < 0.6          # a ground plane (camera 1.5 m up) and clutter
+    d = np.where(ground, (b_m / 1.5) * (y - cy) + 0.002 * (x - cx), rng.uniform(0.5, 8, n))
+    d = d + rng.normal(0, 0.05, n)
+    tri = rng.integers(0, n, size=(80, 3))
+    tri[5] = [3, 3, 7]                    # a degenerate sample
+    cos_min, stride, tol = np.cos(np.radians(35)), 2, 0.3
+    plane = np.empty(3)
+    got = best_plane(x, y, d, tri, f, cx, cy, b_m, 0.8, 2.5, cos_min, stride, tol, plane)
+    best, ref = -1, None
+    for t in tri:
+        M = np.column_stack((x[t], y[t], np.ones(3)))
+        if abs(np.linalg.det(M)) < 1e-9:
+            continue
+        abc = np.linalg.solve(M, d[t])
+        h, cos_down = plane_heights_m(abc[None], f, cx, cy, b_m)
+        if not (0.8 <= h[0] <= 2.5 and cos_down[0] >= cos_min):
+            continue
+        cnt = int((np.abs(abc[0] * x[::stride] + abc[1] * y[::stride] + abc[2] - d[::stride]) <= tol).sum())
+        if cnt > best:
+            best, ref = cnt, abc
+    assert got == best and best > 0.5 * len(range(0, n, stride)) * 0.6
+    np.testing.assert_allclose(plane, ref, rtol=1e-6, atol=1e-9)
+    none = np.empty(3)
+    assert best_plane(x, y, np.full(n, 5.0), tri, f, cx, cy, b_m, 0.8, 2.5, cos_min, stride, tol, none) == -1
