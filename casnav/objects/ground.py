@@ -85,13 +85,12 @@ def fit_ground_plane(disparity_px: np.ndarray, f_px: float, cx: float, cy: float
         return None
     ata, atb = np.empty((3, 3)), np.empty(3)
     K.inlier_normal_equations(*(float(v) for v in best), x, y, d, float(p.ground_fit_tol_px), ata, atb)
-    refined = np.linalg.solve(ata, atb) if abs(np.linalg.det(ata)) > 1e-9 else best
-    h, cos_down = plane_heights_m(refined[None, :], f_px, cx, cy, baseline_m)
-    if not (p.ground_min_height_m <= h[0] <= p.ground_max_height_m and cos_down[0] >= cos_min):
-        refined = best
-        h = plane_heights_m(refined[None, :], f_px, cx, cy, baseline_m)[0]
-    a, b, c = (float(v) for v in refined)
-    return GroundPlane(a, b, c, float(h[0]))
+    plane = np.linalg.solve(ata, atb) if abs(np.linalg.det(ata)) > 1e-9 else best
+    (h,), (cos_down,) = plane_heights_m(plane, f_px, cx, cy, baseline_m)
+    if not (p.ground_min_height_m <= h <= p.ground_max_height_m and cos_down >= cos_min):
+        plane = best  # the refinement left the plausible range: keep the best sample's plane
+        (h,), _ = plane_heights_m(plane, f_px, cx, cy, baseline_m)
+    return GroundPlane(float(plane[0]), float(plane[1]), float(plane[2]), float(h))
 
 
 def on_ground_plane(disparity_px: np.ndarray, plane: GroundPlane, window: tuple[int, int, int, int],

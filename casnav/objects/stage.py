@@ -274,38 +274,37 @@ class ObjectTracker:
         return (min(wi[0] for wi in windows), min(wi[1] for wi in windows),
                 max(wi[2] for wi in windows), max(wi[3] for wi in windows))
 
-    def _ground(self, depth: DepthMap, windows) -> np.ndarray:
-        """(H, W) bool: ground-like pixels by the vertical disparity gradient (``ground_like``),
-        computed only inside the bounding box of the windows (no object reaches elsewhere)."""
-        h, w = depth.depth_m.shape
-        ground = np.zeros((h, w), bool)
+    def _over_span(self, depth: DepthMap, windows, part) -> np.ndarray:
+        """(H, W) bool, False outside the bounding box of the windows (no object reaches there)
+        and ``part(window)`` inside it: a (y1 − y0, x1 − x0) bool array, or None for all False."""
+        out = np.zeros(depth.depth_m.shape, bool)
         x0, y0, x1, y1 = self._span(windows)
         if x1 > x0 and y1 > y0:
-            ground[y0:y1, x0:x1] = ground_like(depth.disparity_px, self.rig.baseline_m, self.params, (x0, y0, x1, y1))
-        return ground
+            sub = part((x0, y0, x1, y1))
+            if sub is not None:
+                out[y0:y1, x0:x1] = sub
+        return out
+
+    def _ground(self, depth: DepthMap, windows) -> np.ndarray:
+        """(H, W) bool: ground-like pixels by the vertical disparity gradient (``ground_like``),
+        inside the bounding box of the windows."""
+        return self._over_span(depth, windows, lambda win: ground_like(
+            depth.disparity_px, self.rig.baseline_m, self.params, win))
 
     def _plane_ground(self, depth: DepthMap, windows) -> np.ndarray:
         """(H, W) bool: pixels on the ground plane fitted to this frame's disparity map
         (``objects.ground``), inside the bounding box of the windows; none without a plane."""
-        h, w = depth.depth_m.shape
-        ground = np.zeros((h, w), bool)
-        x0, y0, x1, y1 = self._span(windows)
-        if x1 > x0 and y1 > y0:
+        def part(win):
             plane = fit_ground_plane(depth.disparity_px, self.rig.f_px, self.rig.cx, self.rig.cy,
                                      self.rig.baseline_m, self.ground_rng, self.params)
-            if plane is not None:
-                ground[y0:y1, x0:x1] = on_ground_plane(depth.disparity_px, plane, (x0, y0, x1, y1), self.params)
-        return ground
+            return None if plane is None else on_ground_plane(depth.disparity_px, plane, win, self.params)
+        return self._over_span(depth, windows, part)
 
     def _blocked(self, depth: DepthMap, windows, ground: np.ndarray | None) -> np.ndarray:
         """(H, W) bool: pixels the masks may not take (invalid depth, ``ground`` when given),
-        computed only inside the bounding box of the windows (the masks cannot grow elsewhere)."""
-        h, w = depth.depth_m.shape
-        blocked = np.zeros((h, w), bool)
-        x0, y0, x1, y1 = self._span(windows)
-        if x1 <= x0 or y1 <= y0:
-            return blocked
-        blocked[y0:y1, x0:x1] = ~np.isfinite(depth.depth_m[y0:y1, x0:x1])
+        inside the bounding box of the windows (the masks cannot grow elsewhere)."""
+        blocked = self._over_span(depth, windows, lambda win: ~np.isfinite(
+            depth.depth_m[win[1]:win[3], win[0]:win[2]]))
         if ground is not None:
             blocked |= ground
         return blocked
