@@ -46,7 +46,8 @@ import numpy as np
 from casnav.stereo import _dp_kernels as K
 from casnav.stereo._c2f_kernels import band_histogram_ranges
 from casnav.stereo.params import DepthParams
-from casnav.stereo.postprocess import fill_holes, vertical_median
+from casnav.stereo._post_kernels import post_rows
+from casnav.stereo.postprocess import fill_holes
 from casnav.stereo.sgbm import sgbm_disparity
 
 METHODS = ("bt-dp", "sgbm")
@@ -156,25 +157,18 @@ def _jump_transposed(gray: np.ndarray, params: DepthParams, hp: int) -> np.ndarr
     return cv2.transpose(jump)
 
 
-def _post_rows(raw: RawDP, params: DepthParams, y0: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
-    """Rows y0..y1-1 of the post-processed map: invalid pixels (BT occlusions, failed LR check)
-    removed, the vertical median (reading ``median // 2`` context rows beyond the band, so bands
-    give the whole map's values), holes filled; and the confidence. (y1 - y0, W) float32 each."""
+def _post_rows(raw_t, params: DepthParams, y0: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows y0..y1-1 of the post-processed map from the kernel's outputs ``raw_t`` = (disparity,
+    flags, margin), (H, W) each: invalid pixels (BT occlusions, failed LR check) removed, the
+    vertical median (over the whole map's rows, so bands give the whole map's values), holes
+    filled; and the confidence. (y1 - y0, W) float32 each."""
     p = params
-    h = raw.disparity_px.shape[0]
-    valid = np.ones((y1 - y0, raw.disparity_px.shape[1]), bool)
-    if p.occluded_invalid:
-        valid &= raw.on_path[y0:y1]
-    if p.lr_check:
-        valid &= raw.lr_ok[y0:y1]
-    conf = np.clip(raw.margin[y0:y1] / np.float32(p.confidence_margin), 0, 1).astype(np.float32)
-    disp = raw.disparity_px[y0:y1]
-    if p.median > 1:
-        r = p.median // 2
-        a, b = max(y0 - r, 0), min(y1 + r, h)
-        disp = vertical_median(raw.disparity_px[a:b], p.median)[y0 - a:y0 - a + (y1 - y0)]
-    disp = np.where(valid, disp, np.nan).astype(np.float32)
-    conf[~valid] = 0
+    disp_px, flags, margin = raw_t
+    need = (K.FLAG_ON_PATH if p.occluded_invalid else 0) | (K.FLAG_LR_OK if p.lr_check else 0)
+    disp = np.empty((y1 - y0, disp_px.shape[1]), np.float32)
+    conf = np.empty_like(disp)
+    post_rows(disp_px, flags, margin, y0, y1, np.uint8(need), int(p.median), np.float32(1.0 / _units(p)),
+              np.float32(p.confidence_margin), disp, conf)
     if p.fill and not p.segment_smoothing:
         disp = fill_holes(disp)
     return disp, conf
@@ -232,6 +226,8 @@ class BTDPMatcher:
             raise ValueError(f"ndisp must be >= 2, got {params.ndisp}")
         if params.dp_solver not in SOLVERS:
             raise ValueError(f"unknown dp_solver {params.dp_solver!r}; use one of {', '.join(SOLVERS)}")
+        if params.median > 1 and params.median % 2 == 0:
+            raise ValueError(f"median must be odd (or <= 1 = off), got {params.median}")
         if params.window_radius_px < 0:
             raise ValueError(f"window_radius_px must be >= 0, got {params.window_radius_px}")
         self.params = params
@@ -317,8 +313,15 @@ class BTDPMatcher:
         right = self._prep[1] = right_job.result()
         return left, right, jump_job.result()
 
-    def _raw(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None, inputs=None,
-             parallel: bool = True) -> RawDP:
+    def _raw(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None) -> RawDP:
+        disp, flags, margin = self._raw_t(left_gray, right_gray, bounds)
+        margin *= np.float32(1.0 / _units(self.params))
+        return RawDP(disp, (flags & K.FLAG_ON_PATH) > 0, (flags & K.FLAG_LR_OK) > 0, margin)
+
+    def _raw_t(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None, inputs=None,
+               parallel: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The kernel's outputs, back in image layout: disparity px (float32), flags (uint8,
+        FLAG_*) and margin (float32, kernel cost units), (H, W) each."""
         p = self.params
         h, w = left_gray.shape
         nd = int(p.ndisp)
@@ -354,11 +357,8 @@ class BTDPMatcher:
             l2, lmin, lmax, r2, rmin, rmax, jump, spans[i][0], spans[i][1], nd, blk_lo, blk_hi, r,
             kr, ks, start, int(p.lr_tol_px), bool(p.subpixel), SOLVERS[p.dp_solver], disp, flags, margin,
             self._work[i]))
-        flags = cv2.transpose(flags)[:h]  # (OpenCV's transposes: numpy's strided copies are slow)
-        margin = cv2.transpose(margin)[:h]
-        margin *= np.float32(1.0 / u)
-        return RawDP(cv2.transpose(disp)[:h], (flags & K.FLAG_ON_PATH) > 0, (flags & K.FLAG_LR_OK) > 0,
-                     margin)
+        # (OpenCV's transposes: numpy's strided copies are slow)
+        return cv2.transpose(disp)[:h], cv2.transpose(flags)[:h], cv2.transpose(margin)[:h]
 
     def compute(self, left_gray: np.ndarray, right_gray: np.ndarray,
                 parallel: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -369,29 +369,28 @@ class BTDPMatcher:
         h = left_gray.shape[0]
         c2f = p.coarse_to_fine and left_gray.shape[1] >= max(p.coarse_min_width_px, COARSE_MIN_WIDTH_PX)
         pool = self._pool if parallel else None
-        if c2f and pool is not None and -(-h // (COARSE_SCALE * K.LANES)) < OVERLAP_MAX_COARSE_BLOCKS * p.threads:
-            # a small coarse pass splits badly over the threads: it runs alone on this thread while
-            # a worker prepares the full-size kernel images, which do not depend on it
-            with self._lock:
+        with self._lock:
+            if c2f and pool is not None and -(-h // (COARSE_SCALE * K.LANES)) < OVERLAP_MAX_COARSE_BLOCKS * p.threads:
+                # a small coarse pass splits badly over the threads: it runs alone on this thread
+                # while a worker prepares the full-size kernel images, which do not depend on it
                 hp = -(-h // K.LANES) * K.LANES
                 inputs = pool.submit(self._inputs, left_gray, right_gray, hp, False)
                 bounds = self.coarse_bounds(left_gray, right_gray, parallel=False)
-                raw = self._raw(left_gray, right_gray, bounds, inputs.result())
-        else:
-            bounds = self.coarse_bounds(left_gray, right_gray, parallel) if c2f else None
-            with self._lock:
-                raw = self._raw(left_gray, right_gray, bounds, parallel=parallel)
-        if p.segment_smoothing:  # (segments span the image: one band)
-            disp, conf = _post_rows(raw, p, 0, h)
-            from casnav.stereo.segmentation import segment_smooth
-            disp = segment_smooth(disp, left_gray, p)
-            return (fill_holes(disp) if p.fill else disp), conf
-        if pool is None or h < 2 * MIN_BLOCKS_PER_THREAD * K.LANES:
-            return _post_rows(raw, p, 0, h)
-        mid = h // 2  # two bands in parallel: the same maps (each band sees its median context)
-        top = pool.submit(_post_rows, raw, p, 0, mid)
-        bottom = _post_rows(raw, p, mid, h)
-        (d0, c0), (d1, c1) = top.result(), bottom
+                raw_t = self._raw_t(left_gray, right_gray, bounds, inputs.result())
+            else:
+                bounds = self.coarse_bounds(left_gray, right_gray, parallel) if c2f else None
+                raw_t = self._raw_t(left_gray, right_gray, bounds, parallel=parallel)
+            if p.segment_smoothing:  # (segments span the image: one band)
+                disp, conf = _post_rows(raw_t, p, 0, h)
+                from casnav.stereo.segmentation import segment_smooth
+                disp = segment_smooth(disp, left_gray, p)
+                return (fill_holes(disp) if p.fill else disp), conf
+            if pool is None or h < 2 * MIN_BLOCKS_PER_THREAD * K.LANES:
+                return _post_rows(raw_t, p, 0, h)
+            mid = h // 2  # two bands in parallel: the same maps (each band sees the whole map)
+            top = pool.submit(_post_rows, raw_t, p, 0, mid)
+            bottom = _post_rows(raw_t, p, mid, h)
+            (d0, c0), (d1, c1) = top.result(), bottom
         return np.concatenate([d0, d1]), np.concatenate([c0, c1])
 
 

@@ -7,39 +7,24 @@ from __future__ import annotations
 
 import numpy as np
 
-from casnav.stereo._post_kernels import fill_rows, median5_columns
+from casnav.stereo._post_kernels import fill_rows, post_rows
 
 
 def vertical_median(disp_px: np.ndarray, size: int) -> np.ndarray:
     """Median over ``size`` vertically adjacent pixels (Birchfield–Tomasi's streak removal).
 
     disp_px: (H, W) float32 px, NaN = invalid (NaN only where the centre pixel is NaN;
-    invalid neighbours are replaced by the centre value). size: odd >= 3; rows at the border
-    replicate. Returns (H, W) float32.
+    invalid neighbours are replaced by the centre value). size: odd >= 3, <= 1 = off; rows at
+    the border replicate. Returns (H, W) float32. (The matcher applies the same median, fused
+    with its validity and confidence, in ``_post_kernels.post_rows``.)
     """
-    if size <= 1:
-        return disp_px.copy()
-    if size % 2 == 0:
+    if size > 1 and size % 2 == 0:
         raise ValueError(f"median size must be odd, got {size}")
-    if size == 5:  # the default: one pass (numba)
-        d = np.ascontiguousarray(disp_px, np.float32)
-        out = np.empty_like(d)
-        median5_columns(d, out)
-        return out
-    r = size // 2
-    pad = np.pad(disp_px, ((r, r), (0, 0)), mode="edge")
-    h = disp_px.shape[0]
-    stack = np.stack([pad[i:i + h] for i in range(size)])
-    stack = np.where(np.isnan(stack), disp_px[None], stack)
-    if size == 3:
-        out = _med3(*stack)
-    else:
-        out = np.median(stack, axis=0)
-    return out.astype(np.float32)
-
-
-def _med3(a, b, c):
-    return np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
+    d = np.ascontiguousarray(disp_px, np.float32)
+    out, conf = np.empty_like(d), np.empty_like(d)
+    post_rows(d, np.zeros(d.shape, np.uint8), np.zeros_like(d), 0, d.shape[0], np.uint8(0), int(size),
+              np.float32(1), np.float32(1), out, conf)
+    return out
 
 
 def fill_holes(disp_px: np.ndarray) -> np.ndarray:
