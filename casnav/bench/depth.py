@@ -3,6 +3,9 @@
 For every pair (Motorcycle, Aloe, Cones) and width, each method runs on the same images in the
 same process, calls interleaved round-robin so machine noise hits all alike; times are medians.
 Every method's holes are filled the same way (``postprocess.fill_holes``) before scoring.
+Each round also times the host yardstick (``bench.host``): an ideally parallel job as long as one
+BT-DP call, on one and on two threads, so the 2-thread speed-ups can be read against what this
+host gave any 2-thread code in the same rounds.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ def _configs(ndisp: int, base: DepthParams) -> dict:
 
 def bench_pair(pair, repeat: int = 5, base: DepthParams = DepthParams(), threads=(1, 2)) -> dict:
     """Time and score every method on one ``GTPair``. Returns {method: row dict}."""
+    from casnav.bench.host import ThreadYardstick
     from casnav.evaluate.depth_metrics import disparity_metrics
     from casnav.stereo.disparity import BTDPMatcher, compute_disparity
     from casnav.stereo.pairs import ndisp_for
@@ -45,19 +49,30 @@ def bench_pair(pair, repeat: int = 5, base: DepthParams = DepthParams(), threads
             matcher = BTDPMatcher(pt) if pt.method == "bt-dp" else None
             runners[name, t] = (pt, matcher)
     outputs, times, cpus = {}, {k: [] for k in runners}, {k: [] for k in runners}
+    host = []  # (ms 1t, ms 2t) of the ideally parallel job, one per round
+    yardstick = None
     try:
         for k, (pt, m) in runners.items():  # warm-up (compiles / loads the numba cache)
             outputs[k] = compute_disparity(pair.left, pair.right, pt, matcher=m)[0]
+        if len(threads) > 1:  # the yardstick's job lasts about one BT-DP call on one thread
+            pt, m = runners["bt-dp", threads[0]]
+            t0 = time.perf_counter()
+            compute_disparity(pair.left, pair.right, pt, matcher=m)
+            yardstick = ThreadYardstick((time.perf_counter() - t0) * 1e3)
         for _ in range(max(1, repeat)):
             for k, (pt, m) in runners.items():
                 c0, t0 = time.process_time(), time.perf_counter()
                 compute_disparity(pair.left, pair.right, pt, matcher=m)
                 times[k].append((time.perf_counter() - t0) * 1e3)
                 cpus[k].append((time.process_time() - c0) * 1e3)
+            if yardstick is not None:
+                host.append(yardstick.sample())
     finally:
         for _, m in runners.values():
             if m is not None:
                 m.close()
+        if yardstick is not None:
+            yardstick.close()
     rows = {}
     for name in configs:
         scores = disparity_metrics(outputs[name, threads[0]], pair.gt_px, pair.nonocc)
@@ -70,6 +85,10 @@ def bench_pair(pair, repeat: int = 5, base: DepthParams = DepthParams(), threads
             row["speedup_threads"] = row[f"ms_{threads[0]}t"] / row[f"ms_{threads[-1]}t"]
         rows[name] = row
         rows[name]["_disp"] = outputs[name, threads[0]]
+    if host:
+        h1, h2 = np.median(np.array(host), axis=0)
+        rows["host"] = {"pair": pair.name, "method": "host", "ms_1t": float(h1), f"ms_{threads[-1]}t": float(h2),
+                        "speedup_threads": float(h1 / h2)}
     return rows
 
 
@@ -86,6 +105,9 @@ def verdict(rows: dict) -> dict:
     if "speedup_threads" in bt:
         out["bt_speedup_2t"] = float(bt["speedup_threads"])
         out["threads_ok"] = bool(bt["speedup_threads"] >= THREAD_TARGET_SPEEDUP)
+    if "host" in rows:  # the ceiling this host gave any 2-thread code in the same rounds
+        out["host_ideal_speedup_2t"] = rows["host"]["speedup_threads"]
+        out["sgbm_3way_speedup_2t"] = float(rows["sgbm-3way"]["speedup_threads"])
     return out
 
 
@@ -105,11 +127,13 @@ def run_bench(pairs=("motorcycle", "aloe", "cones"), widths=(320, 640), repeat: 
                 print(f"bench depth: {pair.name} ({pair.left.shape[1]}x{pair.left.shape[0]}) ...",
                       file=log, flush=True)
             rows = bench_pair(pair, repeat, base)
+            v = verdict(rows)
+            host = rows.pop("host", None)
             if w == min(widths):
                 panels.append((pair, {k: r["_disp"] for k, r in rows.items()}))
             for r in rows.values():
                 r.pop("_disp")
-            results.append({"pair": pair.name, "rows": list(rows.values()), "verdict": verdict(rows)})
+            results.append({"pair": pair.name, "rows": list(rows.values()), "host": host, "verdict": v})
     report = {"repeat": repeat, "params": base.__dict__, "results": results,
               "all_quality_ok": all(r["verdict"]["quality_ok"] for r in results),
               "all_time_ok": all(r["verdict"]["time_ok"] for r in results),
@@ -162,6 +186,10 @@ def format_table(report: dict) -> str:
                      f"[{'ok' if v['time_ok'] else 'MISSED'}]; BT-DP 2-thread speed-up "
                      f"{v.get('bt_speedup_2t', float('nan')):.2f} (target >= {THREAD_TARGET_SPEEDUP}) "
                      f"[{'ok' if v.get('threads_ok') else 'MISSED'}]")
+        if "host_ideal_speedup_2t" in v:
+            lines.append(f"     2-thread speed-up in the same rounds: an ideally parallel job "
+                         f"{v['host_ideal_speedup_2t']:.2f} (this host's ceiling), SGBM_3WAY "
+                         f"{v['sgbm_3way_speedup_2t']:.2f}, BT-DP {v['bt_speedup_2t']:.2f}")
     return "\n".join(lines)
 
 

@@ -62,12 +62,15 @@ def test_eval_depth_on_files(tmp_path, pair_files, small_cones, capsys):
 
 def test_bench_pair_table_and_files(tmp_path, small_cones):
     rows = bench_pair(small_cones, repeat=1)
-    assert set(rows) == {"bt-dp", "sgbm-sgbm", "sgbm-3way"}
-    assert all(r["ms_1t"] > 0 and r["ms_2t"] > 0 and r["cpu_ms_1t"] > 0 for r in rows.values())
+    assert set(rows) == {"bt-dp", "sgbm-sgbm", "sgbm-3way", "host"}
+    assert all(r["ms_1t"] > 0 and r["ms_2t"] > 0 for r in rows.values())
+    assert all(rows[k]["cpu_ms_1t"] > 0 for k in ("bt-dp", "sgbm-sgbm", "sgbm-3way"))
     v = verdict(rows)
-    assert set(v) >= {"quality_ok", "time_ok", "threads_ok", "cpu_ratio_vs_sgbm_1t"}
+    assert set(v) >= {"quality_ok", "time_ok", "threads_ok", "cpu_ratio_vs_sgbm_1t", "host_ideal_speedup_2t"}
+    assert v["host_ideal_speedup_2t"] == rows["host"]["ms_1t"] / rows["host"]["ms_2t"]
     report = run_bench(("cones",), (160,), repeat=1, out_dir=tmp_path, log=None)
     table = format_table(report)
     assert "bt-dp" in table and "sgbm-3way" in table and "cones@160" in table
+    assert "ideally parallel job" in table and report["results"][0]["host"]["ms_2t"] > 0
     assert json.loads((tmp_path / "bench_depth.json").read_text())["results"][0]["pair"] == "cones@160"
     assert cv2.imread(str(tmp_path / "bench_depth.png")) is not None
