@@ -16,6 +16,8 @@ import numpy as np
 from casnav.objects.params import ObjectParams
 from casnav.objects.stats import median
 
+PAIR_POINTS = 2  # the fewest points of an object, all of them strong (ObjectParams.pair_min_residual_sigma)
+
 
 @dataclass(frozen=True)
 class BoxFit:
@@ -132,7 +134,7 @@ def ransac_box(points_px: np.ndarray, size_px: tuple[float, float], iterations: 
 def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
                  params: ObjectParams = ObjectParams(),
                  rng: np.random.Generator | None = None, baseline_m: float | None = None,
-                 sigma_disparity_px: float | None = None) -> list[BoxFit]:
+                 sigma_disparity_px: float | None = None, strong: np.ndarray | None = None) -> list[BoxFit]:
     """All objects among the moving points, in the order found (largest depth mode first); a new
     box touching an earlier one at the same depth is merged into it before the next search.
 
@@ -141,6 +143,8 @@ def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
     baseline_m: stereo baseline, m: points belong to an object within its depth range including
     the stereo noise (``depth_range_m``, with ``sigma_disparity_px``); None = within its
     physical depth extent only.
+    strong: (N,) bool or None: points far off the background model this frame; a group of
+    ``params.min_points`` points makes an object, or of two when both are strong.
     """
     fb = None if baseline_m is None else f_px * baseline_m
     sd = sigma_disparity_px
@@ -150,19 +154,24 @@ def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
     valid = np.isfinite(z) & (z >= params.min_depth_m) & (z <= params.max_depth_m)
     remaining = np.flatnonzero(valid)
     fits: list[BoxFit] = []
+    strong = np.zeros(len(p), bool) if strong is None else np.asarray(strong, bool).reshape(-1)
+
+    def enough(idx):  # points enough for an object
+        return idx.size >= params.min_points or (idx.size >= PAIR_POINTS and bool(strong[idx].all()))
+
     for _ in range(4 * params.max_objects):  # bounded: each pass removes points
-        if len(fits) >= params.max_objects or remaining.size < params.min_points:
+        if len(fits) >= params.max_objects or remaining.size < min(params.min_points, PAIR_POINTS):
             break
         zm = mode_depth(z[remaining], params)
         if zm is None:
             break
         near = remaining[in_depth_range(z[remaining], zm, params, fb, sd)]
-        if near.size < params.min_points:
+        if not enough(near):
             remaining = np.setdiff1d(remaining, near)
             continue
         box, inl = ransac_box(p[near], prior_size_px(zm, f_px, params), params.ransac_iterations, rng)
         members = near[inl]
-        if members.size < params.min_points:
+        if not enough(members):
             remaining = np.setdiff1d(remaining, near)  # scattered points at this depth: no object
             continue
         fits = merge_fits(fits + [BoxFit(box, median(z[members]), members)], p, z, f_px, params, fb, sd)

@@ -14,6 +14,14 @@ class ObjectParams:
     # --- which sparse points are evidence -------------------------------------------------------
     min_points: int = 3                   # moving (MotionEstimate.moving), depth-consistent points
                                           # needed to form an object (2: false alarms 15 -> 36/min)
+    # two moving points suffice (instead of min_points) when both are this far off the background
+    # model in the current frame (RMS residual per component, sigmas): a static point that far off
+    # is a gross model failure, two of them at one depth inside one object's box are rare, while a
+    # thin crossing person often keeps only two live tracks (its silhouette corners fail the
+    # forward-backward check). 0 = off. e2e sim 101+102: 3 / 4 / 5 / 8 sigmas: F1 0.775 ->
+    # 0.780 / 0.785 / 0.782 / 0.779, false alarms 10.7 -> 15.0 / 10.7 / 10.7 / 10.7 per min;
+    # crossing s101 0.635 -> 0.711 at 5
+    pair_min_residual_sigma: float = 5.0
     moving_memory_frames: int = 0         # a point flagged moving stays evidence this many frames
                                           # (by track id); 0 = only this frame's decision. Measured
                                           # (sim 101+102): 4 raises recall 0.37 -> 0.45 but false

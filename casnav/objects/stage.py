@@ -88,8 +88,13 @@ class ObjectTracker:
         prob = np.asarray(motion.moving_prob, np.float64)[moving]
         ids = np.asarray(motion.track_ids, np.int64).reshape(-1)
         ids = ids[moving] if ids.shape == moving.shape else None
+        strong = None  # points that, two together, make an object (see pair_min_residual_sigma)
+        if p.pair_min_residual_sigma > 0:
+            res = np.asarray(motion.residual, np.float64).reshape(-1)
+            if res.shape == moving.shape:
+                strong = np.nan_to_num(res[moving], nan=0.0) >= p.pair_min_residual_sigma
         fits = find_objects(pts, z, self.rig.f_px, p, self.rng, baseline_m=self.rig.baseline_m,
-                            sigma_disparity_px=self._point_disparity_sigma(depth, pts))
+                            sigma_disparity_px=self._point_disparity_sigma(depth, pts), strong=strong)
         if not fits:
             return [], labels
         fit_windows = [object_window(pts[f.point_idx], f.depth_m, self.rig.f_px, (w, h), p) for f in fits]

@@ -101,16 +101,18 @@ def render(movers_cam: list[tuple[np.ndarray, Mover]], rng: np.random.Generator,
     return depth, p, z.astype(np.float32), moving, rects
 
 
-def motion_estimate(p, z, moving, ego_R=None, ego_t=None) -> MotionEstimate:
+def motion_estimate(p, z, moving, ego_R=None, ego_t=None, moving_residual=3.0) -> MotionEstimate:
+    """moving_residual: the moving points' residual, sigmas (3: an ordinary mover, below the
+    objects stage's pair_min_residual_sigma)."""
     n = len(p)
     return MotionEstimate(points_px=p, track_ids=np.arange(n, dtype=np.int64), depth_m=z,
-                          residual=np.where(moving, 5.0, 0.5).astype(np.float32),
+                          residual=np.where(moving, moving_residual, 0.5).astype(np.float32),
                           moving_prob=np.where(moving, 0.9, 0.05).astype(np.float32), moving=moving,
                           ego_R=ego_R, ego_t_m=ego_t, model="stereo6dof")
 
 
 def walk(movers: list[Mover], n_frames: int, fps: float, cam_speed_mps: float, yaw_rate_rps: float,
-         rng: np.random.Generator, **render_kw):
+         rng: np.random.Generator, moving_residual: float = 3.0, **render_kw):
     """A camera walking forward (world +z) while turning its head, over static ground and the movers.
 
     Yields per frame: (t_s, MotionEstimate, DepthMap, [(bottom-centre cam, ground velocity cam, rect)]).
@@ -134,4 +136,4 @@ def walk(movers: list[Mover], n_frames: int, fps: float, cam_speed_mps: float, y
             ego_t = Rk @ (Cp - C)
         prev = (Rk, C)
         truth = [(c, Rk @ np.array([m.vx_mps, 0.0, m.vz_mps]), r) for (c, m), r in zip(cams, rects)]
-        yield t, motion_estimate(p, z, moving, ego_R, ego_t), depth_map(depth), truth
+        yield t, motion_estimate(p, z, moving, ego_R, ego_t, moving_residual), depth_map(depth), truth

@@ -102,3 +102,19 @@ def test_person_and_false_ground_points_are_not_merged(rng):
     assert set(main.point_idx.tolist()) == set(range(16))
     p = ObjectParams()
     assert main.box[3] - main.box[1] <= p.max_height_m * f / main.depth_m
+
+
+def test_two_strong_points_make_an_object_two_weak_do_not(rng):
+    # a thin crossing person at 7 m keeping two live tracks, and a pair of ordinary static
+    # false alarms elsewhere at 12 m
+    pts = np.array([[100.0, 120.0], [104.0, 140.0], [250.0, 100.0], [256.0, 110.0]])
+    z = np.array([7.0, 7.05, 12.0, 12.1])
+    strong = np.array([True, True, False, False])
+    fits = find_objects(pts, z, 220.0, ObjectParams(), rng, strong=strong)
+    assert len(fits) == 1 and sorted(fits[0].point_idx.tolist()) == [0, 1]
+    assert find_objects(pts, z, 220.0, ObjectParams(), rng) == []  # no strength known: min_points
+    # two strong points at different depths are not one object
+    z_apart = np.array([7.0, 11.0, 12.0, 12.1])
+    assert find_objects(pts, z_apart, 220.0, ObjectParams(), rng, strong=strong) == []
+    # a single strong point never is
+    assert find_objects(pts[:1], z[:1], 220.0, ObjectParams(), rng, strong=strong[:1]) == []

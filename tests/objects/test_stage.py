@@ -120,6 +120,17 @@ def test_single_frame_blip_is_not_reported(rng):
         assert frame.objects == ()
 
 
+@pytest.mark.parametrize("residual,found", [(9.0, True), (3.0, False)])
+def test_two_strong_tracks_on_a_crossing_person_are_enough(rng, residual, found):
+    # a thin crossing person keeping two live tracks: found when both are far off the background
+    # model (pair_min_residual_sigma), not when they are ordinary movers
+    person = synth.Mover(x_m=-0.5, z_m=7.0, width_m=0.5, height_m=1.75, vx_mps=1.4, n_points=2)
+    out = run([person], 8, rng=rng, moving_residual=residual)
+    assert bool(out[-1][1].objects) == found
+    if found:
+        assert abs(out[-1][1].objects[0].depth_m - 7.0) < 0.5
+
+
 def test_reset_restarts_ids(rng):
     person = synth.Mover(x_m=0.0, z_m=6.0, width_m=0.6, height_m=1.75, vx_mps=0.5)
     tracker = ObjectTracker(synth.rig(), ObjectParams(), seed=1)
