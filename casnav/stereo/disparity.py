@@ -184,12 +184,18 @@ COARSE_BIN_PX = 0.125  # coarse-to-fine percentiles are read off histograms with
 
 
 MIN_BLOCKS_PER_THREAD = 2  # smaller images (e.g. the coarse pass) run on one thread: hand-overs cost more
-# a coarse pass of fewer row blocks than this per thread runs on the calling thread, overlapped
-# with the full-size input preparation on a worker (2 threads, Middlebury pairs 320 px wide, 8-9
-# coarse blocks: speed-up 1.08-1.39 -> 1.24-1.44; 640 px wide, 14-18 coarse blocks: the coarse
-# pass split over the threads is as fast or faster, 1.50-1.69 against 1.50-1.62 overlapped)
+# a coarse pass of fewer row blocks than this per thread is overlapped with the full-size input
+# preparation on a worker, which then also takes the coarse pass's last blocks
+# (``_coarse_overlapped``; 2 threads, Middlebury pairs 320 px wide, 7-9 coarse blocks: speed-up
+# 1.08-1.39 with the coarse pass split alone -> 1.24-1.44 with the coarse pass on the caller
+# beside the preparation -> 2-8 % faster again, interleaved; 640 px wide, 14-18 coarse blocks:
+# the coarse pass split over the threads is as fast or faster, 1.50-1.69 against 1.50-1.62)
 OVERLAP_MAX_COARSE_BLOCKS = 6
 BLOCK_FIXED_WORK = 2.0  # per-block work independent of its disparity range, in disparities
+# preparing the kernel inputs of one full-size pixel (both images and the jumps) costs as much as
+# the kernel's work on this many disparities of one row-block column (measured at 320x213: 0.5 ms
+# against 61 ns per disparity and column of a coarse block)
+FULL_PREP_WORK = 0.12
 
 
 def _blocks(n_blocks: int, n: int, n_disp=None) -> list[tuple[int, int]]:
@@ -216,6 +222,59 @@ def group_bounds(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 EXACT_LIMIT = 2 ** 23  # |phi|, |psi'| below this keep the kernel's float32 sums exact
+
+
+class _KernelJob:
+    """One kernel call of a matcher on prepared inputs, runnable in row-block spans by any threads
+    (each span with its own scratch slot); ``outputs()`` once every block has run."""
+
+    def __init__(self, m: "BTDPMatcher", shape: tuple[int, int], bounds, inputs):
+        p = m.params
+        h, w = shape
+        nd = int(p.ndisp)
+        r = int(p.window_radius_px)
+        u = _units(p)
+        if w * u * max(max_dissimilarity(p), p.kappa_r) >= EXACT_LIMIT:
+            raise ValueError(f"image width {w} px with window radius {r} px is too large for exact "
+                             "float32 costs; use a smaller window_radius_px or downscale")
+        n_blocks = -(-h // K.LANES)
+        hp = n_blocks * K.LANES
+        if bounds is None:
+            bounds = (np.zeros(n_blocks, np.int64), np.full(n_blocks, nd, np.int64))
+        blk_lo, blk_hi = (np.ascontiguousarray(b, np.int64) for b in bounds)
+        if blk_lo.shape != (n_blocks,) or blk_hi.shape != (n_blocks,) or not (
+                (0 <= blk_lo).all() and (blk_lo < blk_hi).all() and (blk_hi <= nd).all()):
+            raise ValueError(f"bounds must be two ({n_blocks},) int arrays with 0 <= lo < hi <= ndisp")
+        self.lo, self.hi = group_bounds(blk_lo, blk_hi)
+        self.n_blocks, self.n_disp = n_blocks, self.hi - self.lo
+        self.m, self.h, self.w = m, h, w
+        self.inputs = inputs
+        if m._out is None or m._out[0].shape != (w, hp):  # reused: the results are copies
+            m._out = (np.empty((w, hp), np.float32), np.empty((w, hp), np.uint8), np.empty((w, hp), np.float32))
+        self.args = (nd, r, float(round(p.kappa_r * u)),
+                     float(round(p.kappa_slant * u)) if p.kappa_slant >= 0 else -1.0,
+                     float(round(p.kappa_occ * u)), int(p.lr_tol_px), bool(p.subpixel), SOLVERS[p.dp_solver])
+
+    def reserve(self, n_slots: int) -> None:
+        """Scratch for ``n_slots`` spans running at once (kept by the matcher across calls)."""
+        m = self.m
+        need = K.work_size(self.w, int(m.params.ndisp))
+        if len(m._work) < n_slots or any(a.size < need for a in m._work[:n_slots]):
+            m._work = [np.empty(need, np.float32) for _ in range(n_slots)]
+
+    def run(self, b0: int, b1: int, slot: int) -> None:
+        """Row blocks b0 <= b < b1 with scratch ``slot`` (releases the GIL)."""
+        (l2, lmin, lmax), (r2, rmin, rmax), jump = self.inputs
+        nd, r, kr, ks, start, lr_tol, subpixel, solver = self.args
+        disp, flags, margin = self.m._out
+        K.scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, nd, self.lo, self.hi, r, kr, ks,
+                             start, lr_tol, subpixel, solver, disp, flags, margin, self.m._work[slot])
+
+    def outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(disparity px, flags, margin), (H, W) each (OpenCV's transposes: numpy's strided
+        copies are slow)."""
+        h = self.h
+        return tuple(cv2.transpose(a)[:h] for a in self.m._out)
 
 
 class BTDPMatcher:
@@ -253,19 +312,32 @@ class BTDPMatcher:
         coarse_percentile-th percentile − coarse_margin_px to their (100 − coarse_percentile)-th
         + coarse_margin_px; the full range where the coarse pass has no valid pixel. ``parallel``:
         the coarse pass may use the matcher's threads (else it runs on the calling thread)."""
-        p = self.params
+        lc, rc = self._coarse_pair(left_gray, right_gray)
+        return self._bounds_from_coarse(self._coarse.compute(lc, rc, parallel)[0], left_gray.shape)
+
+    def _coarse_pair(self, left_gray: np.ndarray, right_gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pair at 1/COARSE_SCALE size, (ceil(H/2), ceil(W/2)) uint8; makes the coarse matcher
+        (full range of the halved disparities, no hole filling) on first use."""
         h, w = left_gray.shape
-        nd = int(p.ndisp)
         size = (max(2, -(-w // COARSE_SCALE)), max(2, -(-h // COARSE_SCALE)))
-        lc = cv2.resize(left_gray, size, interpolation=cv2.INTER_AREA)
-        rc = cv2.resize(right_gray, size, interpolation=cv2.INTER_AREA)
         if self._coarse is None:
-            self._coarse = BTDPMatcher(replace(p, fill=False, ndisp=max(2, -(-nd // COARSE_SCALE) + 1)))
-        dc = self._coarse.compute(lc, rc, parallel)[0] * np.float32(w / size[0])
+            nd = int(self.params.ndisp)
+            self._coarse = BTDPMatcher(replace(self.params, fill=False, ndisp=max(2, -(-nd // COARSE_SCALE) + 1)))
+        return (cv2.resize(left_gray, size, interpolation=cv2.INTER_AREA),
+                cv2.resize(right_gray, size, interpolation=cv2.INTER_AREA))
+
+    def _bounds_from_coarse(self, coarse_px: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """``coarse_bounds`` from the coarse disparity map (coarse px, NaN = invalid) of an
+        image of ``shape`` (H, W)."""
+        p = self.params
+        h, w = shape
+        nd = int(p.ndisp)
+        hc, wc = coarse_px.shape
+        dc = coarse_px * np.float32(w / wc)
         n_blocks = -(-h // K.LANES)
         lo = np.zeros(n_blocks, np.int64)
         hi = np.full(n_blocks, nd, np.int64)
-        sy = size[1] / h
+        sy = hc / h
         m = int(p.coarse_margin_px)
         q = float(p.coarse_percentile)
         b = np.arange(n_blocks)
@@ -322,43 +394,13 @@ class BTDPMatcher:
                parallel: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The kernel's outputs, back in image layout: disparity px (float32), flags (uint8,
         FLAG_*) and margin (float32, kernel cost units), (H, W) each."""
-        p = self.params
-        h, w = left_gray.shape
-        nd = int(p.ndisp)
-        r = int(p.window_radius_px)
-        u = _units(p)
-        if w * u * max(max_dissimilarity(p), p.kappa_r) >= EXACT_LIMIT:
-            raise ValueError(f"image width {w} px with window radius {r} px is too large for exact "
-                             "float32 costs; use a smaller window_radius_px or downscale")
-        n_blocks = -(-h // K.LANES)
-        hp = n_blocks * K.LANES
-        if bounds is None:
-            bounds = (np.zeros(n_blocks, np.int64), np.full(n_blocks, nd, np.int64))
-        blk_lo, blk_hi = (np.ascontiguousarray(b, np.int64) for b in bounds)
-        if blk_lo.shape != (n_blocks,) or blk_hi.shape != (n_blocks,) or not (
-                (0 <= blk_lo).all() and (blk_lo < blk_hi).all() and (blk_hi <= nd).all()):
-            raise ValueError(f"bounds must be two ({n_blocks},) int arrays with 0 <= lo < hi <= ndisp")
-        blk_lo, blk_hi = group_bounds(blk_lo, blk_hi)
-        (l2, lmin, lmax), (r2, rmin, rmax), jump = (
-            inputs if inputs is not None else self._inputs(left_gray, right_gray, hp, parallel))
-        if self._out is None or self._out[0].shape != (w, hp):  # reused: the results are copies
-            self._out = (np.empty((w, hp), np.float32), np.empty((w, hp), np.uint8),
-                         np.empty((w, hp), np.float32))
-        disp, flags, margin = self._out
-        kr = float(round(p.kappa_r * u))
-        ks = float(round(p.kappa_slant * u)) if p.kappa_slant >= 0 else -1.0
-        start = float(round(p.kappa_occ * u))
-
-        spans = _blocks(n_blocks, p.threads if parallel else 1, blk_hi - blk_lo)
-        need = K.work_size(w, nd)
-        if len(self._work) < len(spans) or any(a.size < need for a in self._work[:len(spans)]):
-            self._work = [np.empty(need, np.float32) for _ in spans]
-        self._run_spans(spans, lambda i: K.scanline_dp_blocks(
-            l2, lmin, lmax, r2, rmin, rmax, jump, spans[i][0], spans[i][1], nd, blk_lo, blk_hi, r,
-            kr, ks, start, int(p.lr_tol_px), bool(p.subpixel), SOLVERS[p.dp_solver], disp, flags, margin,
-            self._work[i]))
-        # (OpenCV's transposes: numpy's strided copies are slow)
-        return cv2.transpose(disp)[:h], cv2.transpose(flags)[:h], cv2.transpose(margin)[:h]
+        if inputs is None:
+            inputs = self._inputs(left_gray, right_gray, -(-left_gray.shape[0] // K.LANES) * K.LANES, parallel)
+        job = _KernelJob(self, left_gray.shape, bounds, inputs)
+        spans = _blocks(job.n_blocks, self.params.threads if parallel else 1, job.n_disp)
+        job.reserve(len(spans))
+        self._run_spans(spans, lambda i: job.run(spans[i][0], spans[i][1], i))
+        return job.outputs()
 
     def compute(self, left_gray: np.ndarray, right_gray: np.ndarray,
                 parallel: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -371,27 +413,77 @@ class BTDPMatcher:
         pool = self._pool if parallel else None
         with self._lock:
             if c2f and pool is not None and -(-h // (COARSE_SCALE * K.LANES)) < OVERLAP_MAX_COARSE_BLOCKS * p.threads:
-                # a small coarse pass splits badly over the threads: it runs alone on this thread
-                # while a worker prepares the full-size kernel images, which do not depend on it
-                hp = -(-h // K.LANES) * K.LANES
-                inputs = pool.submit(self._inputs, left_gray, right_gray, hp, False)
-                bounds = self.coarse_bounds(left_gray, right_gray, parallel=False)
-                raw_t = self._raw_t(left_gray, right_gray, bounds, inputs.result())
+                # a small coarse pass splits badly over the threads on its own: a worker prepares
+                # the full-size kernel images, which do not depend on it, then takes its last blocks
+                bounds, inputs = self._coarse_overlapped(left_gray, right_gray, pool)
+                raw_t = self._raw_t(left_gray, right_gray, bounds, inputs)
             else:
                 bounds = self.coarse_bounds(left_gray, right_gray, parallel) if c2f else None
                 raw_t = self._raw_t(left_gray, right_gray, bounds, parallel=parallel)
-            if p.segment_smoothing:  # (segments span the image: one band)
-                disp, conf = _post_rows(raw_t, p, 0, h)
-                from casnav.stereo.segmentation import segment_smooth
-                disp = segment_smooth(disp, left_gray, p)
-                return (fill_holes(disp) if p.fill else disp), conf
-            if pool is None or h < 2 * MIN_BLOCKS_PER_THREAD * K.LANES:
-                return _post_rows(raw_t, p, 0, h)
-            mid = h // 2  # two bands in parallel: the same maps (each band sees the whole map)
-            top = pool.submit(_post_rows, raw_t, p, 0, mid)
-            bottom = _post_rows(raw_t, p, mid, h)
-            (d0, c0), (d1, c1) = top.result(), bottom
+            return self._finish(raw_t, left_gray, pool)
+
+    def _finish(self, raw_t, left_gray: np.ndarray, pool) -> tuple[np.ndarray, np.ndarray]:
+        """``compute``'s maps from the kernel's outputs: post-processing (two bands in parallel
+        with a pool), segment smoothing, hole filling."""
+        p = self.params
+        h = left_gray.shape[0]
+        if p.segment_smoothing:  # (segments span the image: one band)
+            disp, conf = _post_rows(raw_t, p, 0, h)
+            from casnav.stereo.segmentation import segment_smooth
+            disp = segment_smooth(disp, left_gray, p)
+            return (fill_holes(disp) if p.fill else disp), conf
+        if pool is None or h < 2 * MIN_BLOCKS_PER_THREAD * K.LANES:
+            return _post_rows(raw_t, p, 0, h)
+        mid = h // 2  # two bands in parallel: the same maps (each band sees the whole map)
+        top = pool.submit(_post_rows, raw_t, p, 0, mid)
+        bottom = _post_rows(raw_t, p, mid, h)
+        (d0, c0), (d1, c1) = top.result(), bottom
         return np.concatenate([d0, d1]), np.concatenate([c0, c1])
+
+    def _coarse_overlapped(self, left_gray: np.ndarray, right_gray: np.ndarray, pool):
+        """(bounds, full-size kernel inputs) with the work on two threads: a worker prepares the
+        full-size inputs and then runs the last row blocks of the coarse kernel, while this thread
+        prepares the coarse inputs and runs its first blocks, the split balancing the two
+        (``FULL_PREP_WORK``). A coarse pass that is itself coarse-to-fine runs whole on this
+        thread instead. The bounds are those of ``coarse_bounds``."""
+        h, w = left_gray.shape
+        hp = -(-h // K.LANES) * K.LANES
+        lc, rc = self._coarse_pair(left_gray, right_gray)
+        cm = self._coarse
+        cp = cm.params
+        if cp.coarse_to_fine and lc.shape[1] >= max(cp.coarse_min_width_px, COARSE_MIN_WIDTH_PX):
+            full = pool.submit(self._inputs, left_gray, right_gray, hp, False)
+            bounds = self._bounds_from_coarse(cm.compute(lc, rc, parallel=False)[0], (h, w))
+            return bounds, full.result()
+        with cm._lock:
+            hc = lc.shape[0]
+            job = _KernelJob(cm, lc.shape, None, None)  # (its inputs follow below)
+            job.reserve(2)
+            block_work = (job.n_disp + BLOCK_FIXED_WORK) * lc.shape[1]
+            cum = np.concatenate([[0.0], np.cumsum(block_work)])
+            prep = FULL_PREP_WORK * h * w
+            # this thread: coarse prep (1/4 of the full one) + blocks [0, k); the worker: full prep + [k, n)
+            k = int(np.argmin(np.maximum(prep / COARSE_SCALE ** 2 + cum, prep + cum[-1] - cum)))
+            coarse_ready = threading.Event()
+
+            def worker():
+                inputs = self._inputs(left_gray, right_gray, hp, False)
+                if k < job.n_blocks:
+                    coarse_ready.wait()
+                    if job.inputs is not None:  # (None: this thread failed preparing them)
+                        job.run(k, job.n_blocks, 1)
+                return inputs
+
+            full = pool.submit(worker)
+            try:
+                job.inputs = cm._inputs(lc, rc, -(-hc // K.LANES) * K.LANES, parallel=False)
+            finally:
+                coarse_ready.set()
+            if k > 0:
+                job.run(0, k, 0)
+            inputs = full.result()
+            coarse_px = cm._finish(job.outputs(), lc, None)[0]
+        return self._bounds_from_coarse(coarse_px, (h, w)), inputs
 
 
 def compute_disparity(left: np.ndarray, right: np.ndarray, params: DepthParams = DepthParams(),

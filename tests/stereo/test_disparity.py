@@ -116,10 +116,11 @@ def test_threads_give_identical_maps(rng):
         m2.close()
 
 
-@pytest.mark.parametrize("h,w", [(240, 320), (400, 640)])
+@pytest.mark.parametrize("h,w", [(240, 320), (200, 512), (400, 640)])
 def test_coarse_to_fine_maps_do_not_depend_on_threads(rng, h, w):
-    # 320x240: the coarse pass runs on the caller while a worker prepares the full-size images;
-    # 640x400: the coarse pass itself is split over the threads
+    # 320x240: a worker prepares the full-size images, then runs the coarse pass's last blocks;
+    # 512x200: the same, but the coarse pass (256 px wide) is itself coarse-to-fine and runs whole
+    # on the caller; 640x400: the coarse pass itself is split over the threads
     left, right, _, _ = layered_pair(rng, h=h, w=w, d_bg=6, d_fg=20, fg=(w // 3, w // 2))
     p = replace(DepthParams(), ndisp=32)
     m1, m2 = BTDPMatcher(p), BTDPMatcher(replace(p, threads=2))
