@@ -46,9 +46,3 @@ class ThreadYardstick:
 
     def close(self) -> None:
         self._pool.shutdown(wait=True)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()

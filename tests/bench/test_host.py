@@ -19,8 +19,11 @@ def test_spin_equals_reference(n):
 
 
 def test_yardstick_job_lasts_about_what_was_asked():
-    with ThreadYardstick(job_ms=4.0) as y:
+    y = ThreadYardstick(job_ms=4.0)
+    try:
         samples = [y.sample() for _ in range(5)]
+    finally:
+        y.close()
     ms_1t = sorted(a for a, _ in samples)[2]
     # the job is sized from one timed calibration run: within a factor of a few of 4 ms even on a
     # loaded host, and the 2-thread run is never free
