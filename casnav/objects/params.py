@@ -159,6 +159,7 @@ class ObjectParams:
             (0 < self.ground_min_height_m < self.ground_max_height_m,
              "ground_min_height_m and ground_max_height_m need 0 < min < max"),
             (0 <= self.ground_max_tilt_deg < 90, "ground_max_tilt_deg must be in [0, 90)"),
+            (self.pair_min_residual_sigma >= 0, "pair_min_residual_sigma must be >= 0 (0 = off)"),
         )
         for ok, msg in checks:
             if not ok:

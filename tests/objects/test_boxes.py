@@ -118,3 +118,10 @@ def test_two_strong_points_make_an_object_two_weak_do_not(rng):
     assert find_objects(pts, z_apart, 220.0, ObjectParams(), rng, strong=strong) == []
     # a single strong point never is
     assert find_objects(pts[:1], z[:1], 220.0, ObjectParams(), rng, strong=strong[:1]) == []
+
+
+def test_a_negative_pair_residual_is_refused():
+    import pytest
+
+    with pytest.raises(ValueError, match="pair_min_residual_sigma"):
+        ObjectParams(pair_min_residual_sigma=-1.0)
