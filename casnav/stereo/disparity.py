@@ -198,6 +198,11 @@ BLOCK_FIXED_WORK = 2.0  # per-block work independent of its disparity range, in 
 FULL_PREP_WORK = 0.12
 
 
+def _padded_rows(h: int) -> int:
+    """Rows of an (H, W) image rounded up to whole row blocks (the kernel's Hp)."""
+    return -(-h // K.LANES) * K.LANES
+
+
 def _blocks(n_blocks: int, n: int, n_disp=None) -> list[tuple[int, int]]:
     """Split row blocks into ``n`` spans of about equal work (a block's work ~ its number of
     disparities ``n_disp[b]`` + BLOCK_FIXED_WORK; equal when None). The kernel's sub-bands are
@@ -395,12 +400,17 @@ class BTDPMatcher:
         """The kernel's outputs, back in image layout: disparity px (float32), flags (uint8,
         FLAG_*) and margin (float32, kernel cost units), (H, W) each."""
         if inputs is None:
-            inputs = self._inputs(left_gray, right_gray, -(-left_gray.shape[0] // K.LANES) * K.LANES, parallel)
+            inputs = self._inputs(left_gray, right_gray, _padded_rows(left_gray.shape[0]), parallel)
         job = _KernelJob(self, left_gray.shape, bounds, inputs)
         spans = _blocks(job.n_blocks, self.params.threads if parallel else 1, job.n_disp)
         job.reserve(len(spans))
         self._run_spans(spans, lambda i: job.run(spans[i][0], spans[i][1], i))
         return job.outputs()
+
+    def _uses_coarse_to_fine(self, width_px: int) -> bool:
+        """Whether ``compute`` bounds the disparities of an image this wide by a coarse pass."""
+        p = self.params
+        return bool(p.coarse_to_fine and width_px >= max(p.coarse_min_width_px, COARSE_MIN_WIDTH_PX))
 
     def compute(self, left_gray: np.ndarray, right_gray: np.ndarray,
                 parallel: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -409,7 +419,7 @@ class BTDPMatcher:
         are the same either way)."""
         p = self.params
         h = left_gray.shape[0]
-        c2f = p.coarse_to_fine and left_gray.shape[1] >= max(p.coarse_min_width_px, COARSE_MIN_WIDTH_PX)
+        c2f = self._uses_coarse_to_fine(left_gray.shape[1])
         pool = self._pool if parallel else None
         with self._lock:
             if c2f and pool is not None and -(-h // (COARSE_SCALE * K.LANES)) < OVERLAP_MAX_COARSE_BLOCKS * p.threads:
@@ -447,16 +457,14 @@ class BTDPMatcher:
         (``FULL_PREP_WORK``). A coarse pass that is itself coarse-to-fine runs whole on this
         thread instead. The bounds are those of ``coarse_bounds``."""
         h, w = left_gray.shape
-        hp = -(-h // K.LANES) * K.LANES
+        hp = _padded_rows(h)
         lc, rc = self._coarse_pair(left_gray, right_gray)
         cm = self._coarse
-        cp = cm.params
-        if cp.coarse_to_fine and lc.shape[1] >= max(cp.coarse_min_width_px, COARSE_MIN_WIDTH_PX):
+        if cm._uses_coarse_to_fine(lc.shape[1]):
             full = pool.submit(self._inputs, left_gray, right_gray, hp, False)
             bounds = self._bounds_from_coarse(cm.compute(lc, rc, parallel=False)[0], (h, w))
             return bounds, full.result()
         with cm._lock:
-            hc = lc.shape[0]
             job = _KernelJob(cm, lc.shape, None, None)  # (its inputs follow below)
             job.reserve(2)
             block_work = (job.n_disp + BLOCK_FIXED_WORK) * lc.shape[1]
@@ -476,7 +484,7 @@ class BTDPMatcher:
 
             full = pool.submit(worker)
             try:
-                job.inputs = cm._inputs(lc, rc, -(-hc // K.LANES) * K.LANES, parallel=False)
+                job.inputs = cm._inputs(lc, rc, _padded_rows(lc.shape[0]), parallel=False)
             finally:
                 coarse_ready.set()
             if k > 0:
