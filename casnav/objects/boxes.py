@@ -152,7 +152,8 @@ def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
     p = np.asarray(points_px, np.float64).reshape(-1, 2)
     z = np.asarray(depth_m, np.float64).reshape(-1)
     valid = np.isfinite(z) & (z >= params.min_depth_m) & (z <= params.max_depth_m)
-    remaining = np.flatnonzero(valid)
+    alive = valid.copy()  # points not yet used or discarded
+    remaining = np.flatnonzero(alive)
     fits: list[BoxFit] = []
     strong = np.zeros(len(p), bool) if strong is None else np.asarray(strong, bool).reshape(-1)
 
@@ -167,15 +168,18 @@ def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
             break
         near = remaining[in_depth_range(z[remaining], zm, params, fb, sd)]
         if not enough(near):
-            remaining = np.setdiff1d(remaining, near)
+            alive[near] = False
+            remaining = np.flatnonzero(alive)
             continue
         box, inl = ransac_box(p[near], prior_size_px(zm, f_px, params), params.ransac_iterations, rng)
         members = near[inl]
         if not enough(members):
-            remaining = np.setdiff1d(remaining, near)  # scattered points at this depth: no object
+            alive[near] = False  # scattered points at this depth: no object
+            remaining = np.flatnonzero(alive)
             continue
         fits = merge_fits(fits + [BoxFit(box, median(z[members]), members)], p, z, f_px, params, fb, sd)
-        remaining = np.setdiff1d(remaining, members)
+        alive[members] = False
+        remaining = np.flatnonzero(alive)
     return fits
 
 

@@ -75,8 +75,9 @@ class ObjectTracker:
 
     # ------------------------------------------------------------------ per frame
     def detect(self, motion: MotionEstimate, depth: DepthMap,
-               t_s: float | None = None) -> tuple[list[Detection], np.ndarray]:
-        """This frame's object detections and the mask labelled 1..n by detection index + 1.
+               t_s: float | None = None) -> tuple[list[Detection], np.ndarray, tuple[int, int, int, int] | None]:
+        """This frame's object detections, the mask labelled 1..n by detection index + 1, and the
+        window (x0, y0, x1, y1) px outside which that mask is 0 (None: all 0).
         ``t_s``: the frame's time, s; with it (and the points of earlier frames in ``history``)
         each detection carries its range rate from the image expansion of its points."""
         p = self.params
@@ -96,14 +97,14 @@ class ObjectTracker:
         fits = find_objects(pts, z, self.rig.f_px, p, self.rng, baseline_m=self.rig.baseline_m,
                             sigma_disparity_px=self._point_disparity_sigma(depth, pts), strong=strong)
         if not fits:
-            return [], labels
+            return [], labels, None
         fit_windows = [object_window(pts[f.point_idx], f.depth_m, self.rig.f_px, (w, h), p) for f in fits]
         ground = self._ground(depth, fit_windows) if p.ground_rejection else None
         if ground is not None:
             keep = [k for k, f in enumerate(fits) if not self._on_ground(pts[f.point_idx], ground)]
             fits, fit_windows = [fits[k] for k in keep], [fit_windows[k] for k in keep]
             if not fits:
-                return [], labels
+                return [], labels, None
         blocked = self._blocked(depth, fit_windows, ground) if p.mask_enabled else None
         plane_ground, plane_blocked = None, None
         if p.ground_rejection and p.ground_plane and p.mask_enabled:
@@ -165,7 +166,7 @@ class ObjectTracker:
                 rate = self._expansion_rate(ids[idx], seeds, float(np.linalg.norm(pos)), t_s)
             dets.append(Detection(box, zobj, pos, sigma_z, float(np.clip(np.mean(prob[idx]), 0.0, 1.0)),
                                   *(rate if rate is not None else (None, None))))
-        return dets, labels
+        return dets, labels, (self._span(windows) if windows else None)
 
     @staticmethod
     def _box_seeds(seeds: np.ndarray, labels: np.ndarray, label: int, ground: np.ndarray | None) -> np.ndarray:
@@ -336,7 +337,7 @@ class ObjectTracker:
 
     def update(self, motion: MotionEstimate, depth: DepthMap, t_s: float) -> ObjectFrame:
         """Process one frame (``t_s``: its capture time, s). Frames must come in time order."""
-        dets, labels = self.detect(motion, depth, t_s if self.params.expansion_frames > 0 else None)
+        dets, labels, span = self.detect(motion, depth, t_s if self.params.expansion_frames > 0 else None)
         if self.params.expansion_frames > 0 and np.shape(motion.track_ids) == np.shape(motion.moving):
             self.history.push(t_s, motion.track_ids, motion.points_px)
         reported = self.tracker.step(dets, motion.ego_R, motion.ego_t_m, t_s)
@@ -344,6 +345,9 @@ class ObjectTracker:
         for tr in reported:
             if tr.det_index is not None:
                 lut[tr.det_index + 1] = tr.id
-        mask = lut[labels]
+        mask = np.zeros(labels.shape, np.uint16)
+        if span is not None:  # labels are 0 outside it (a full-image gather costs ~0.1 ms)
+            x0, y0, x1, y1 = span
+            mask[y0:y1, x0:x1] = lut[labels[y0:y1, x0:x1]]
         objects = rank_objects([self._object(tr) for tr in reported])
         return ObjectFrame(objects, objects[0].id if objects else None, mask)
