@@ -67,3 +67,49 @@ def grow_region(depth_m, blocked, labels, seeds_yx, label, z_lo, z_hi, step_abs_
             qx[tail] = nx
             tail += 1
     return tail
+
+
+ROW_AVERAGE_HALF_PX = 2  # ground_gradient: the row average spans 2·2 + 1 pixels (cv2.blur (5, 1))
+
+
+@njit(nogil=True, cache=True)
+def ground_gradient(disparity_px, dy, thresh, out):
+    """out (H, W) bool: pixels whose disparity grows downwards by at least ``thresh`` px per row
+    over ``dy`` rows both above and below them (``mask.ground_like``'s test, same arithmetic).
+
+    disparity_px: (H, W) float32 px, NaN/inf = invalid. The disparity is first averaged along rows
+    over 5 pixels (invalid ones left out, borders replicated; the sum in float64 scaled by 1/5 and
+    rounded to float32, then divided by the likewise scaled count, as cv2.blur of the filled map
+    over cv2.blur of the validity does); the gradient over the rows above (below) a pixel is
+    undefined in the top (bottom) ``dy`` rows and where a disparity is missing, and counts as
+    the other one's where only one is defined. thresh: float32 px per row."""
+    h, w = disparity_px.shape
+    r = ROW_AVERAGE_HALF_PX
+    scale = 1.0 / (2 * r + 1)
+    smooth = np.empty((h, w), np.float32)
+    nan = np.float32(np.nan)
+    eps = np.float32(1e-6)
+    for y in range(h):
+        row = disparity_px[y]
+        for x in range(w):
+            s = 0.0
+            c = 0.0
+            for k in range(-r, r + 1):
+                v = row[min(max(x + k, 0), w - 1)]
+                if np.isfinite(v):
+                    s += v
+                    c += 1.0
+            den = np.float32(c * scale)
+            smooth[y, x] = np.float32(s * scale) / max(den, eps) if den > 0 else nan
+    fdy = np.float32(dy)
+    for y in range(h):
+        for x in range(w):
+            up = (smooth[y, x] - smooth[y - dy, x]) / fdy if y >= dy else nan
+            down = (smooth[y + dy, x] - smooth[y, x]) / fdy if y + dy < h else nan
+            if up != up:
+                g = down
+            elif down != down:
+                g = up
+            else:
+                g = min(up, down)
+            out[y, x] = (g if g == g else np.float32(0.0)) >= thresh

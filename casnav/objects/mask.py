@@ -14,7 +14,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from casnav.objects._mask_kernels import grow_region
+from casnav.objects._mask_kernels import ROW_AVERAGE_HALF_PX, ground_gradient, grow_region
 from casnav.objects.boxes import depth_range_m
 from casnav.objects.params import ObjectParams
 
@@ -35,25 +35,14 @@ def ground_like(disparity_px: np.ndarray, baseline_m: float,
         x0, y0, x1, y1 = window
         h, w = d.shape
         dy = max(1, int(params.ground_dy_px))
-        m = 2  # half-width of the row average
+        m = ROW_AVERAGE_HALF_PX  # half-width of the row average
         ex0, ey0, ex1, ey1 = max(0, x0 - m), max(0, y0 - dy), min(w, x1 + m), min(h, y1 + dy)
         full = ground_like(d[ey0:ey1, ex0:ex1], baseline_m, params)
         return full[y0 - ey0:y1 - ey0, x0 - ex0:x1 - ex0]
-    valid = np.isfinite(d)
-    filled = np.where(valid, d, 0).astype(np.float32)
-    k = (5, 1)  # average along rows only, so that rows of an object next to the ground stay clean
-    num = cv2.blur(filled, k, borderType=cv2.BORDER_REPLICATE)
-    den = cv2.blur(valid.astype(np.float32), k, borderType=cv2.BORDER_REPLICATE)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        smooth = np.where(den > 0, num / np.maximum(den, 1e-6), np.nan)
-    dy = max(1, int(params.ground_dy_px))
-    up = np.full_like(smooth, np.nan)     # gradient over the rows above
-    down = np.full_like(smooth, np.nan)   # and over the rows below: the ground has both
-    up[dy:] = (smooth[dy:] - smooth[:-dy]) / dy
-    down[:-dy] = (smooth[dy:] - smooth[:-dy]) / dy
-    thresh = params.ground_gradient_frac * baseline_m / params.camera_height_m
-    grad = np.fmin(up, down)
-    return np.nan_to_num(grad, nan=0.0) >= thresh
+    out = np.empty(d.shape, bool)
+    ground_gradient(np.ascontiguousarray(d), max(1, int(params.ground_dy_px)),
+                    np.float32(params.ground_gradient_frac * baseline_m / params.camera_height_m), out)
+    return out
 
 
 def object_window(seeds_px: np.ndarray, depth_m: float, f_px: float, image_size: tuple[int, int],

@@ -1,8 +1,10 @@
 from collections import deque
 
+import cv2
 import numpy as np
+import pytest
 
-from casnav.objects._mask_kernels import grow_region
+from casnav.objects._mask_kernels import ground_gradient, grow_region
 
 
 def reference_grow(depth, blocked, labels, seeds, label, z_lo, z_hi, step_abs, step_rel, x0, y0, x1, y1):
@@ -56,3 +58,37 @@ def test_grow_region_stops_at_depth_step():
                     np.uint16(1), 0.0, 100.0, 0.2, 0.0, 0, 0, 20, 20)
     assert n == 200
     assert (labels[:, 10:] == 1).all() and (labels[:, :10] == 0).all()
+
+
+def reference_ground_gradient(d, dy, thresh):
+    """The vertical-gradient ground test in numpy/OpenCV (cv2.blur of the filled map over cv2.blur
+    of the validity, then the gradients over dy rows above and below)."""
+    valid = np.isfinite(d)
+    filled = np.where(valid, d, 0).astype(np.float32)
+    num = cv2.blur(filled, (5, 1), borderType=cv2.BORDER_REPLICATE)
+    den = cv2.blur(valid.astype(np.float32), (5, 1), borderType=cv2.BORDER_REPLICATE)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        smooth = np.where(den > 0, num / np.maximum(den, 1e-6), np.nan)
+    up = np.full_like(smooth, np.nan)
+    down = np.full_like(smooth, np.nan)
+    up[dy:] = (smooth[dy:] - smooth[:-dy]) / dy
+    down[:-dy] = (smooth[dy:] - smooth[:-dy]) / dy
+    return np.nan_to_num(np.fmin(up, down), nan=0.0) >= thresh
+
+
+@pytest.mark.parametrize("dy", [1, 3, 5])
+def test_ground_gradient_matches_reference(rng, dy):
+    thresh = np.float32(0.5 * 0.075 / 1.6)
+    for trial in range(6):
+        h, w = int(rng.integers(8, 60)), int(rng.integers(3, 70))
+        rows = np.arange(h, dtype=np.float32)[:, None]
+        # a ground ramp (gradient near the threshold), an upright object, noise and holes
+        d = (rows * thresh * rng.uniform(0.5, 1.5) + rng.normal(0, 0.02, (h, w))).astype(np.float32)
+        d[:, : w // 3] = np.float32(rng.uniform(1, 5))
+        d[rng.random(d.shape) < 0.15] = np.nan
+        if trial == 0:
+            d[:, 1] = np.inf
+        out = np.empty(d.shape, bool)
+        ground_gradient(d, dy, thresh, out)
+        np.testing.assert_array_equal(out, reference_ground_gradient(d, dy, thresh))
+        assert 0 < out.sum() < out.size or h <= 2 * dy
