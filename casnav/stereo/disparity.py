@@ -132,6 +132,16 @@ def prefilter(gray: np.ndarray, params: DepthParams) -> list[tuple[np.ndarray, f
     raise ValueError(f"unknown prefilter {params.prefilter!r}; use 'none', 'xsobel' or 'xsobel+intensity'")
 
 
+def _halved(gray: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """(H, W) uint8 -> ``size`` = (ceil(W/2), ceil(H/2)): the mean of each 2x2 pixel block (an odd
+    last row or column is replicated first, so every coarse pixel covers exactly 2x2 pixels and
+    OpenCV takes its fast integer-scale area path: the generic one costs 0.2-0.4 ms per image)."""
+    h, w = gray.shape
+    if h % COARSE_SCALE or w % COARSE_SCALE:
+        gray = cv2.copyMakeBorder(gray, 0, h % COARSE_SCALE, 0, w % COARSE_SCALE, cv2.BORDER_REPLICATE)
+    return cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
+
+
 def _prepare(gray: np.ndarray, params: DepthParams, hp: int, out=None):
     """Kernel images: transposed doubled weighted channels and their BT envelopes,
     (C, W, hp + 2r + LANES) float32 each, row y at index y + r, edge-padded. out: None or three
@@ -328,8 +338,7 @@ class BTDPMatcher:
         if self._coarse is None:
             nd = int(self.params.ndisp)
             self._coarse = BTDPMatcher(replace(self.params, fill=False, ndisp=max(2, -(-nd // COARSE_SCALE) + 1)))
-        return (cv2.resize(left_gray, size, interpolation=cv2.INTER_AREA),
-                cv2.resize(right_gray, size, interpolation=cv2.INTER_AREA))
+        return tuple(_halved(img, size) for img in (left_gray, right_gray))
 
     def _bounds_from_coarse(self, coarse_px: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         """``coarse_bounds`` from the coarse disparity map (coarse px, NaN = invalid) of an
@@ -337,12 +346,11 @@ class BTDPMatcher:
         p = self.params
         h, w = shape
         nd = int(p.ndisp)
-        hc, wc = coarse_px.shape
-        dc = coarse_px * np.float32(w / wc)
+        dc = coarse_px * np.float32(COARSE_SCALE)  # (each coarse pixel covers 2x2 pixels: ``_halved``)
         n_blocks = -(-h // K.LANES)
         lo = np.zeros(n_blocks, np.int64)
         hi = np.full(n_blocks, nd, np.int64)
-        sy = hc / h
+        sy = 1.0 / COARSE_SCALE
         m = int(p.coarse_margin_px)
         q = float(p.coarse_percentile)
         b = np.arange(n_blocks)

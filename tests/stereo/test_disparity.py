@@ -265,3 +265,15 @@ def test_one_matcher_called_from_two_threads_gives_the_sequential_maps(rng):
         m.close()
     for got, want in zip(par, seq * 2):
         np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("shape", [(40, 64), (41, 64), (40, 63), (41, 63)])
+def test_coarse_pair_pixels_are_exact_two_by_two_means(rng, shape):
+    from casnav.stereo.disparity import _halved
+    img = rng.integers(0, 256, shape, dtype=np.uint8)
+    h, w = shape
+    out = _halved(img, (-(-w // 2), -(-h // 2)))
+    padded = np.pad(img.astype(np.float64), ((0, h % 2), (0, w % 2)), mode="edge")
+    ref = padded.reshape(-(-h // 2), 2, -(-w // 2), 2).mean(axis=(1, 3))
+    assert out.shape == ref.shape
+    assert np.abs(out - ref).max() <= 0.5  # the mean, rounded to uint8
