@@ -73,6 +73,33 @@ def envelope_rows(img, scale, radius, v, lo, hi):
             hr[x] = max(c, max(a, b))
 
 
+@njit(nogil=True, cache=True)
+def jump_rows(gray, min_step, reach, base, far, out):
+    """Occlusion penalty of a disparity jump landing on each pixel, row-major and edge-padded:
+    out (Hp, W) float32, Hp >= H, row j = image row min(j, H − 1); ``base`` where the left image
+    has a horizontal step |I(x) − I(x − 1)| >= min_step (int32 gray levels, x ≥ 1) within
+    ``reach`` px (window fattening), else ``far``. gray: (H, W) uint8."""
+    h, w = gray.shape
+    edge = np.zeros(w, np.uint8)
+    edge[0] = min_step <= 0  # (no left neighbour: a step of 0)
+    near = np.empty(w, np.uint8)
+    for j in range(min(h, out.shape[0])):
+        row = gray[j]
+        for x in range(1, w):
+            edge[x] = abs(np.int32(row[x]) - np.int32(row[x - 1])) >= min_step
+        near[:] = edge
+        for k in range(1, reach + 1):  # dilation along the row: loops over whole rows (SIMD)
+            for x in range(w - k):
+                near[x] |= edge[x + k]
+            for x in range(k, w):
+                near[x] |= edge[x - k]
+        o = out[j]
+        for x in range(w):
+            o[x] = base if near[x] else far
+    for j in range(h, out.shape[0]):
+        out[j] = out[h - 1]
+
+
 @njit(nogil=True, cache=True, fastmath=True)
 def _column_rows(l2, lmin, lmax, r2, rmin, rmax, xc, j0, nrows, d0, nd, radius, raw, out):
     """Vertical (2r+1)-box sums of the BT dissimilarity (summed over the C = 1 or 2 channels)

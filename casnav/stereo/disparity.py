@@ -97,21 +97,19 @@ def _units(params: DepthParams) -> float:
     return float(HALF_GRAY * side * side)
 
 
-def jump_penalties(gray: np.ndarray, params: DepthParams) -> np.ndarray:
+def jump_penalties(gray: np.ndarray, params: DepthParams, rows: int | None = None) -> np.ndarray:
     """(H, W) float32 occlusion penalty of a disparity jump landing on each left pixel: kappa_occ
     where the left image has an intensity edge within ``edge_reach_px``, else
-    kappa_occ * untextured_jump_factor (BT: discontinuities go with intensity edges). Kernel units."""
+    kappa_occ * untextured_jump_factor (BT: discontinuities go with intensity edges). Kernel units.
+    ``rows``: return that many rows (>= H), the last image row repeated below it."""
     u = _units(params)
-    g = gray.astype(np.int16)
-    grad = np.zeros(g.shape, np.int16)
-    grad[:, 1:] = np.abs(g[:, 1:] - g[:, :-1])
-    edge = (grad >= params.edge_threshold).astype(np.uint8)
-    reach = int(params.edge_reach_px)
-    if reach > 0:
-        edge = cv2.dilate(edge, np.ones((1, 2 * reach + 1), np.uint8))
     base = round(params.kappa_occ * u)
     far = round(params.kappa_occ * params.untextured_jump_factor * u)
-    return np.where(edge > 0, base, far).astype(np.float32)
+    out = np.empty((gray.shape[0] if rows is None else rows, gray.shape[1]), np.float32)
+    min_step = np.int32(min(max(np.ceil(params.edge_threshold), 0), 256))  # |dI| >= threshold, in whole gray levels
+    K.jump_rows(np.ascontiguousarray(gray, np.uint8), min_step, max(int(params.edge_reach_px), 0),
+                np.float32(base), np.float32(far), out)
+    return out
 
 
 def prefilter(gray: np.ndarray, params: DepthParams) -> list[tuple[np.ndarray, float]]:
@@ -162,9 +160,7 @@ def _prepare(gray: np.ndarray, params: DepthParams, hp: int, out=None):
 
 def _jump_transposed(gray: np.ndarray, params: DepthParams, hp: int) -> np.ndarray:
     """``jump_penalties`` as the kernel takes them: (W, hp) float32, rows edge-padded to hp."""
-    jump = jump_penalties(gray, params)
-    jump = cv2.copyMakeBorder(jump, 0, hp - gray.shape[0], 0, 0, cv2.BORDER_REPLICATE)
-    return cv2.transpose(jump)
+    return cv2.transpose(jump_penalties(gray, params, hp))
 
 
 def _post_rows(raw_t, params: DepthParams, y0: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
@@ -391,12 +387,13 @@ class BTDPMatcher:
             left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
             right = self._prep[1] = _prepare(right_gray, p, hp, self._prep[1])
             return left, right, _jump_transposed(left_gray, p, hp)
-        # (numba, OpenCV and large numpy operations release the GIL)
+        # (numba and OpenCV release the GIL) the right image on a worker, the left one and the
+        # jumps (a fifth of an image's preparation) here: two threads, as many as the kernel's
         right_job = self._pool.submit(_prepare, right_gray, p, hp, self._prep[1])
-        jump_job = self._pool.submit(_jump_transposed, left_gray, p, hp)
         left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
+        jump = _jump_transposed(left_gray, p, hp)
         right = self._prep[1] = right_job.result()
-        return left, right, jump_job.result()
+        return left, right, jump
 
     def _raw(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None) -> RawDP:
         disp, flags, margin = self._raw_t(left_gray, right_gray, bounds)

@@ -284,3 +284,30 @@ def test_envelope_rows_equals_padded_envelope(rng):
     rows = np.clip(np.arange(hq) - radius, 0, 6)
     for o, want in zip(out, (v, lo, hi)):
         np.testing.assert_array_equal(o, want[rows])
+
+
+def reference_jump_penalties(gray, p):
+    """Jump penalties in numpy/OpenCV: horizontal steps >= edge_threshold, dilated along rows by
+    edge_reach_px, kappa_occ there and kappa_occ * untextured_jump_factor elsewhere (kernel units)."""
+    import cv2
+    u = 2 * (2 * p.window_radius_px + 1) ** 2
+    g = gray.astype(np.int16)
+    grad = np.zeros(g.shape, np.int16)
+    grad[:, 1:] = np.abs(g[:, 1:] - g[:, :-1])
+    edge = (grad >= p.edge_threshold).astype(np.uint8)
+    if p.edge_reach_px > 0:
+        edge = cv2.dilate(edge, np.ones((1, 2 * p.edge_reach_px + 1), np.uint8))
+    return np.where(edge > 0, round(p.kappa_occ * u), round(p.kappa_occ * p.untextured_jump_factor * u)).astype(np.float32)
+
+
+@pytest.mark.parametrize("reach, threshold", [(0, 8.0), (1, 8.0), (2, 7.5), (4, 8.0), (0, 0.0), (2, 300.0)])
+def test_jump_penalties_match_reference_and_pad_rows(rng, reach, threshold):
+    p = DepthParams(edge_reach_px=reach, edge_threshold=threshold)
+    for trial in range(4):
+        h, w = int(rng.integers(1, 30)), int(rng.integers(2, 50))
+        img = np.where(rng.random((h, w)) < 0.2, rng.integers(0, 256, (h, w)), 100).astype(np.uint8)
+        ref = reference_jump_penalties(img, p)
+        np.testing.assert_array_equal(jump_penalties(img, p), ref)
+        padded = jump_penalties(img, p, rows=h + 5)
+        np.testing.assert_array_equal(padded[:h], ref)
+        np.testing.assert_array_equal(padded[h:], np.repeat(ref[-1:], 5, axis=0))
