@@ -31,7 +31,11 @@ on the number of threads. Tried and dropped (no gain measured): per-column range
 window), sub-bands of 2 blocks, 32- or 64-row lane blocks (same speed, more padding), fusing the
 forward pass's loops (LLVM then stops vectorising them), one BT channel (5–11 % faster, bad-2
 up by 0.6–2.5 points), a row-oriented cost volume (BT and both boxes in long loops over x, then
-scattered into the lane layout: exact, but 25–35 % slower).
+scattered into the lane layout: exact, but 25–35 % slower), sub-bands of 1, 2 or 8 blocks instead
+of 4 (7–40 % slower), the kernel images written straight into the transposed layout in 16-row
+tiles (slower than computing them row-major and transposing with OpenCV), and, with two threads
+at 640 px, the full-size preparation on a third thread during the coarse pass (Cones −5 %,
+Aloe +1 %, Motorcycle +5 %).
 """
 
 from __future__ import annotations
