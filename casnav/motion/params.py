@@ -27,8 +27,10 @@ class MotionParams:
     corner_min_distance_px: float = 7.0  # minimum spacing of corners, and radius of "already tracked"
                                          # (5: recall 0.61→0.67 but false alarms 15→31/min)
     corner_block_px: int = 5           # Shi–Tomasi structure-tensor window, px
-    lk_window_px: int = 9              # Lucas–Kanade window side, px
-    lk_levels: int = 3                 # pyramid levels above the base image
+    lk_window_px: int = 9              # Lucas–Kanade window side, px (7: e2e F1 0.782 -> 0.708, false alarms 10.7 -> 16.1 per min)
+    lk_levels: int = 3                 # pyramid levels above the base image (starting instead where the camera's last
+                                       # motion puts a static point, over 1 / 2 levels, failures retried over all:
+                                       # e2e F1 0.782 -> 0.744-0.770, false alarms 10.7 -> 12.9-20.4 per min)
     lk_max_iterations: int = 10        # LK iterations per level
     lk_epsilon_px: float = 0.01        # LK convergence threshold, px
     fb_max_error_px: float = 0.5       # forward–backward check: max round-trip error, px

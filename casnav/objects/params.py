@@ -111,7 +111,10 @@ class ObjectParams:
                                           # 0.617 -> 0.655 but static_walk false alarms 0 -> 15, 45/min;
                                           # 2 for detections of >= 10 points only: F1 +0.001, FA +3/min;
                                           # tentative tracks surviving 1 / 2 misses: F1 0.755 ->
-                                          # 0.751 / 0.758, FA 13.9 -> 15.0 / 16.1/min)
+                                          # 0.751 / 0.758, FA 13.9 -> 15.0 / 16.1/min; re-measured
+                                          # in session 6: 2 gives F1 0.782 -> 0.776, FA 10.7 -> 31/min;
+                                          # detections of >= 2 / 3 points >= 5 sigmas confirmed at 2 / 1
+                                          # hits: F1 0.788 / 0.791, FA 12.9 / 16.1/min, delay unchanged)
     max_missed: int = 4                   # frames a track survives unmatched (coasting), then dropped
     duplicate_overlap: float = 0.6        # a reported track whose box lies this much (fraction of the
                                           # smaller box) inside a better track's, at a compatible
