@@ -78,7 +78,8 @@ def ground_gradient(disparity_px, dy, thresh, out):
     over ``dy`` rows both above and below them (``mask.ground_like``'s test, same arithmetic).
 
     disparity_px: (H, W) float32 px, NaN/inf = invalid. The disparity is first averaged along rows
-    over 5 pixels (invalid ones left out, borders replicated; the sum in float64 scaled by 1/5 and
+    only (so that the rows of an object next to the ground stay clean) over 5 pixels (invalid ones
+    left out, borders replicated; the sum in float64 scaled by 1/5 and
     rounded to float32, then divided by the likewise scaled count, as cv2.blur of the filled map
     over cv2.blur of the validity does); the gradient over the rows above (below) a pixel is
     undefined in the top (bottom) ``dy`` rows and where a disparity is missing, and counts as

@@ -11,7 +11,6 @@ off pixels whose vertical disparity gradient is that of the ground plane seen fr
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from casnav.objects._mask_kernels import ROW_AVERAGE_HALF_PX, ground_gradient, grow_region
