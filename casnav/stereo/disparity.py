@@ -139,8 +139,9 @@ def _halved(gray: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     last row or column is replicated first, so every coarse pixel covers exactly 2x2 pixels and
     OpenCV takes its fast integer-scale area path: the generic one costs 0.2-0.4 ms per image)."""
     h, w = gray.shape
-    if h % COARSE_SCALE or w % COARSE_SCALE:
-        gray = cv2.copyMakeBorder(gray, 0, h % COARSE_SCALE, 0, w % COARSE_SCALE, cv2.BORDER_REPLICATE)
+    pad_y, pad_x = -h % COARSE_SCALE, -w % COARSE_SCALE
+    if pad_y or pad_x:
+        gray = cv2.copyMakeBorder(gray, 0, pad_y, 0, pad_x, cv2.BORDER_REPLICATE)
     return cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
 
 
