@@ -7,7 +7,10 @@ Frames (a sim scenario, GT disparity as the depth map) are rendered before timin
 runs over the same frames, round-robin per repeat so machine noise hits all alike; times are
 medians over frames and repeats. The baseline, timed in the same process, is plain OpenCV
 pyramidal LK (forward only, OpenCV defaults) on the same frames and points: the ratios say what
-the stage costs relative to the cheapest possible tracker.
+the stage costs relative to the cheapest possible tracker. The bench's corners (4 px apart) keep
+~410 of 500 tracks alive on the default scene; the ``stereo6dof-dense`` row carries all 500 (weaker
+corners, 3 px apart, topped up every frame they fall 5 % short), which is what the issue's cost
+target names.
 """
 
 from __future__ import annotations
@@ -25,6 +28,12 @@ from casnav.motion.params import MODELS, MotionParams
 
 TARGET_MS = 5.0  # issue 4: tracking + MLESAC (+ objects) per frame at 320x240, 500 tracks, one core
 BENCH_CORNER_SPACING_PX = 4.0  # corner spacing for the benchmark (default 7 px holds ~300-430 at 320x240)
+# the "dense" row carries ``max_tracks`` (the sim scene keeps ~410 of 500 alive at the settings
+# above): weaker corners also count, lie closer, and are topped up once 5 % of the tracks are lost
+DENSE_CORNER_SPACING_PX = 3.0
+DENSE_CORNER_QUALITY = 0.001
+DENSE_REPLENISH_BELOW = 0.95
+DENSE = "stereo6dof-dense"
 
 
 def sim_frames(scenario: str, seed: int, seconds: float, width: int = 320, height: int = 240,
@@ -113,9 +122,11 @@ def run_bench(scenario: str = "car_approach", seed: int = 1, seconds: float = 3.
         # (the cost target is stated for 500)
         base = MotionParams(max_tracks=max_tracks, corner_min_distance_px=BENCH_CORNER_SPACING_PX)
         params = {m: replace(base, model=m) for m in MODELS}
+        params[DENSE] = replace(base, model="stereo6dof", corner_min_distance_px=DENSE_CORNER_SPACING_PX,
+                                corner_quality=DENSE_CORNER_QUALITY, replenish_below=DENSE_REPLENISH_BELOW)
         for p in params.values():  # warm-up: numba cache load / compile
             run_model(rig, frames[:4], p, seed)
-        runs = {m: [] for m in MODELS}
+        runs = {m: [] for m in params}
         lk = []
         for _ in range(max(1, repeat)):
             lk += baseline_lk(frames, max_tracks)
@@ -153,15 +164,17 @@ def format_table(report: dict) -> str:
              f"(corners {BENCH_CORNER_SPACING_PX:g} px apart), "
              f"{report['threads']} thread(s), medians over {report['repeat']} repeats",
              f"baseline: OpenCV LK forward only, defaults: {report['baseline_lk_ms']:.2f} ms/frame",
-             f"{'model':11s} {'tracks':>6s} {'track':>7s} {'classify':>8s} {'motion':>7s} {'objects':>7s} "
+             f"{'model':16s} {'tracks':>6s} {'track':>7s} {'classify':>8s} {'motion':>7s} {'objects':>7s} "
              f"{'total':>7s} {'x LK':>5s} {'target':>6s}  point P / R"]
     for m, r in report["models"].items():
         obj = f"{r['objects_ms']:7.2f}" if "objects_ms" in r else "      -"
         s = r["scores"]
-        lines.append(f"{m:11s} {r['tracks_median']:6d} {r['track_ms']:7.2f} {r['classify_ms']:8.2f} "
+        lines.append(f"{m:16s} {r['tracks_median']:6d} {r['track_ms']:7.2f} {r['classify_ms']:8.2f} "
                      f"{r['motion_ms']:7.2f} {obj} {r['total_ms']:7.2f} {r['motion_vs_baseline_lk']:5.1f} "
                      f"{'ok' if r['meets_target'] else 'over':>6s}  {s['precision']:.3f} / {s['recall']:.3f}")
-    lines.append(f"(ms per frame; target total <= {report['target_ms']:.1f} ms on one core)")
+    lines.append(f"(ms per frame; target total <= {report['target_ms']:.1f} ms on one core; {DENSE}: corners of "
+                 f"quality {DENSE_CORNER_QUALITY:g}, {DENSE_CORNER_SPACING_PX:g} px apart, topped up below "
+                 f"{DENSE_REPLENISH_BELOW:.0%} of the tracks, to carry {report['max_tracks']})")
     return "\n".join(lines)
 
 

@@ -18,7 +18,7 @@ def report():
 
 
 def test_report_has_both_models_with_times_and_scores(report):
-    assert set(report["models"]) == {"stereo6dof", "homography"}
+    assert set(report["models"]) == {"stereo6dof", "homography", "stereo6dof-dense"}
     assert report["baseline_lk_ms"] > 0 and report["threads"] == 1
     for r in report["models"].values():
         assert 0 < r["track_ms"] and 0 < r["classify_ms"]
@@ -27,8 +27,10 @@ def test_report_has_both_models_with_times_and_scores(report):
         assert 50 < r["tracks_median"] <= 500
         assert r["scores"]["frames"] == report["frames"]
         assert r["meets_target"] == (r["total_ms"] <= report["target_ms"])
+    # the dense row's weaker, closer corners carry more tracks
+    assert report["models"]["stereo6dof-dense"]["tracks_median"] > report["models"]["stereo6dof"]["tracks_median"]
     table = format_table(report)
-    assert "stereo6dof" in table and "homography" in table and "baseline" in table
+    assert "stereo6dof" in table and "homography" in table and "stereo6dof-dense" in table and "baseline" in table
 
 
 def test_cli_writes_json(tmp_path, capsys):
