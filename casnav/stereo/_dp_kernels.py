@@ -392,7 +392,7 @@ def _subpixel(cost, x, l, d0, bdl, subpixel):
 @njit(nogil=True, cache=True, fastmath=True)
 def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp, flags, marg):
     """Marginals solver: on-path flags, LR check and subpixel; writes lanes to rows row0.. of the
-    (W, Hp) outputs."""
+    (Hp, W) outputs."""
     w, n2, nl = cost.shape
     for l in range(nl):
         for x in range(w):
@@ -402,9 +402,9 @@ def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, r
                 f |= FLAG_ON_PATH
             if x >= d0 and abs(right_best[x - d0 - bdl, l] - bdl) <= lr_tol:
                 f |= FLAG_LR_OK
-            disp[x, row0 + l] = _subpixel(cost, x, l, d0, bdl, subpixel)
-            flags[x, row0 + l] = f
-            marg[x, row0 + l] = margin[x, l]
+            disp[row0 + l, x] = _subpixel(cost, x, l, d0, bdl, subpixel)
+            flags[row0 + l, x] = f
+            marg[row0 + l, x] = margin[x, l]
 
 
 @njit(nogil=True, cache=True)
@@ -502,12 +502,12 @@ def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last)
         for l in range(nl):
             i = pr[l]
             bdl = (i if i > 0 else fr[l]) - 1
-            disp[x, row0 + l] = _subpixel(cost, x, l, d0, bdl, subpixel)
-            flags[x, row0 + l] = (FLAG_ON_PATH | FLAG_LR_OK) if i > 0 else FLAG_LR_OK
+            disp[row0 + l, x] = _subpixel(cost, x, l, d0, bdl, subpixel)
+            flags[row0 + l, x] = (FLAG_ON_PATH | FLAG_LR_OK) if i > 0 else FLAG_LR_OK
             m = np.float32(0)
             if 0 < bdl < nd - 1 and d0 + bdl + 1 <= x:
                 m = max(cost[x, bdl, l] - 2 * cost[x, bdl + 1, l] + cost[x, bdl + 2, l], np.float32(0))
-            marg[x, row0 + l] = m
+            marg[row0 + l, x] = m
 
 
 @njit(nogil=True, cache=True)
@@ -534,7 +534,7 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
     start_cost: float32, aggregated half-gray-level units (start_cost also ends a sequence).
     solver: SOLVER_MARGINALS (forward–backward min-marginals, winner per pixel, LR check of the
     marginals) or SOLVER_PATH (forward pass + backtracking of one optimal sequence: about half the
-    DP work). Out (W, Hp), transposed: disp float32 px, flags uint8 (FLAG_*), marg float32
+    DP work). Out (Hp, W), image layout: disp float32 px, flags uint8 (FLAG_*), marg float32
     (second-best − best marginal, or aggregated cost with SOLVER_PATH). work: float32 scratch of at least ``work_size(W, ndisp)`` (the cost volume
     and φ; kept by the caller across calls so the large buffers are not re-faulted each call).
     """

@@ -265,8 +265,8 @@ class _KernelJob:
         self.n_blocks, self.n_disp = n_blocks, self.hi - self.lo
         self.m, self.h, self.w = m, h, w
         self.inputs = inputs
-        if m._out is None or m._out[0].shape != (w, hp):  # reused: the results are copies
-            m._out = (np.empty((w, hp), np.float32), np.empty((w, hp), np.uint8), np.empty((w, hp), np.float32))
+        if m._out is None or m._out[0].shape != (hp, w):  # reused across calls
+            m._out = (np.empty((hp, w), np.float32), np.empty((hp, w), np.uint8), np.empty((hp, w), np.float32))
         self.args = (nd, r, float(round(p.kappa_r * u)),
                      float(round(p.kappa_slant * u)) if p.kappa_slant >= 0 else -1.0,
                      float(round(p.kappa_occ * u)), int(p.lr_tol_px), bool(p.subpixel), SOLVERS[p.dp_solver])
@@ -287,10 +287,10 @@ class _KernelJob:
                              start, lr_tol, subpixel, solver, disp, flags, margin, self.m._work[slot])
 
     def outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(disparity px, flags, margin), (H, W) each (OpenCV's transposes: numpy's strided
-        copies are slow)."""
+        """(disparity px, flags, margin), (H, W) each: views of the matcher's output buffers, valid
+        until its next call."""
         h = self.h
-        return tuple(cv2.transpose(a)[:h] for a in self.m._out)
+        return tuple(a[:h] for a in self.m._out)
 
 
 class BTDPMatcher:
@@ -401,7 +401,7 @@ class BTDPMatcher:
         return left, right, jump
 
     def _raw(self, left_gray: np.ndarray, right_gray: np.ndarray, bounds=None) -> RawDP:
-        disp, flags, margin = self._raw_t(left_gray, right_gray, bounds)
+        disp, flags, margin = (a.copy() for a in self._raw_t(left_gray, right_gray, bounds))
         margin *= np.float32(1.0 / _units(self.params))
         return RawDP(disp, (flags & K.FLAG_ON_PATH) > 0, (flags & K.FLAG_LR_OK) > 0, margin)
 
