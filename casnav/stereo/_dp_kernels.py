@@ -525,8 +525,8 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
 
     l2, lmin, lmax, r2, rmin, rmax: (C, W, Hp + 2r + LANES) float32, C = 1 or 2, transposed doubled channels
     (each pre-scaled by its weight) and their envelopes, image row y at index y + r (rows
-    outside the image replicated); BT is summed over channels. jump: (W, Hp)
-    float32 penalty of a jump landing on each pixel. blk_lo, blk_hi: (n_blocks,) int64, the
+    outside the image replicated); BT is summed over channels. jump: (Hp, W)
+    float32 penalty of a jump landing on each pixel (image layout, rows edge-padded). blk_lo, blk_hi: (n_blocks,) int64, the
     disparities searched in block b are blk_lo[b] ≤ δ < blk_hi[b] (0 ≤ lo < hi ≤ ndisp; the
     blocks of one sub-band, an aligned group of SUBBAND_BLOCKS blocks (b // SUBBAND_BLOCKS), share
     the union of their ranges: the scanlines of those blocks see the states of that range only).
@@ -593,9 +593,10 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
                       ring, acc, raw, vol)
         for bi in range(nblk):
             row0 = (s0 + bi) * nl
-            for x in range(w):
-                for l in range(nl):
-                    jb[x, l] = jump[x, row0 + l]
+            for l in range(nl):
+                jr = jump[row0 + l]
+                for x in range(w):
+                    jb[x, l] = jr[x]
             cost = vol[bi]
             _forward(cost, jb, ks, st, phi, sa, sb, sc, s, estar, endx)
             if solver == SOLVER_PATH:

@@ -163,11 +163,6 @@ def _prepare(gray: np.ndarray, params: DepthParams, hp: int, out=None):
     return out
 
 
-def _jump_transposed(gray: np.ndarray, params: DepthParams, hp: int) -> np.ndarray:
-    """``jump_penalties`` as the kernel takes them: (W, hp) float32, rows edge-padded to hp."""
-    return cv2.transpose(jump_penalties(gray, params, hp))
-
-
 def _post_rows(raw_t, params: DepthParams, y0: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
     """Rows y0..y1-1 of the post-processed map from the kernel's outputs ``raw_t`` = (disparity,
     flags, margin), (H, W) each: invalid pixels (BT occlusions, failed LR check) removed, the
@@ -391,12 +386,12 @@ class BTDPMatcher:
         if self._pool is None or not parallel:
             left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
             right = self._prep[1] = _prepare(right_gray, p, hp, self._prep[1])
-            return left, right, _jump_transposed(left_gray, p, hp)
+            return left, right, jump_penalties(left_gray, p, hp)
         # (numba and OpenCV release the GIL) the right image on a worker, the left one and the
         # jumps (a fifth of an image's preparation) here: two threads, as many as the kernel's
         right_job = self._pool.submit(_prepare, right_gray, p, hp, self._prep[1])
         left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
-        jump = _jump_transposed(left_gray, p, hp)
+        jump = jump_penalties(left_gray, p, hp)
         right = self._prep[1] = right_job.result()
         return left, right, jump
 
