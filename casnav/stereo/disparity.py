@@ -226,10 +226,11 @@ def group_bounds(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray
     range: with grouped bounds each row's range is exactly its block's)."""
     g = K.SUBBAND_BLOCKS
     lo, hi = np.array(lo, np.int64), np.array(hi, np.int64)
-    for s in range(0, len(lo), g):
-        lo[s:s + g] = lo[s:s + g].min()
-        hi[s:s + g] = hi[s:s + g].max()
-    return lo, hi
+    if lo.size == 0:
+        return lo, hi
+    starts = np.arange(0, lo.size, g)
+    sizes = np.diff(np.append(starts, lo.size))
+    return np.repeat(np.minimum.reduceat(lo, starts), sizes), np.repeat(np.maximum.reduceat(hi, starts), sizes)
 
 
 EXACT_LIMIT = 2 ** 23  # |phi|, |psi'| below this keep the kernel's float32 sums exact
@@ -355,9 +356,9 @@ class BTDPMatcher:
                         y0 + 1)
         vlo, vhi, count = np.zeros(n_blocks), np.zeros(n_blocks), np.zeros(n_blocks, np.int64)
         band_histogram_ranges(np.ascontiguousarray(dc, np.float32), y0, y1, q, COARSE_BIN_PX, vlo, vhi, count)
-        for b in np.flatnonzero(count):
-            lo[b] = min(max(int(np.floor(vlo[b])) - m, 0), nd - 1)
-            hi[b] = max(min(int(np.ceil(vhi[b])) + m + 1, nd), lo[b] + 1)
+        seen = count > 0  # (blocks with no valid coarse pixel search the full range)
+        lo[seen] = np.clip(np.floor(vlo[seen]).astype(np.int64) - m, 0, nd - 1)
+        hi[seen] = np.maximum(np.minimum(np.ceil(vhi[seen]).astype(np.int64) + m + 1, nd), lo[seen] + 1)
         return group_bounds(lo, hi)
 
     def _run_spans(self, spans, run) -> None:
