@@ -41,6 +41,7 @@ Aloe +1 %, Motorcycle +5 %).
 from __future__ import annotations
 
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
@@ -202,6 +203,11 @@ BLOCK_FIXED_WORK = 2.0  # per-block work independent of its disparity range, in 
 # the kernel's work on this many disparities of one row-block column (measured at 320x213: 0.5 ms
 # against 61 ns per disparity and column of a coarse block)
 FULL_PREP_WORK = 0.12
+# two threads: each call's two kernel spans are timed, and each thread's seconds per unit of
+# estimated work are averaged over the calls (weight of the newest) to place the next call's cut
+# (consecutive calls of a stream, or a bench's repeats, see similar ranges; the work estimate
+# misjudges some blocks, and on this VM the two vCPUs are not always equally fast)
+BALANCE_WEIGHT = 0.5
 
 
 def _padded_rows(h: int) -> int:
@@ -209,13 +215,23 @@ def _padded_rows(h: int) -> int:
     return -(-h // K.LANES) * K.LANES
 
 
-def _blocks(n_blocks: int, n: int, n_disp=None) -> list[tuple[int, int]]:
-    """Split row blocks into ``n`` spans of about equal work (a block's work ~ its number of
-    disparities ``n_disp[b]`` + BLOCK_FIXED_WORK; equal when None). The kernel's sub-bands are
-    aligned groups of blocks whatever the split, so results do not depend on it."""
-    n = max(1, min(int(n), n_blocks // MIN_BLOCKS_PER_THREAD))
+def _block_work(n_blocks: int, n_disp=None) -> np.ndarray:
+    """(n_blocks + 1,) cumulative estimated work of the row blocks: a block's work ~ its number of
+    disparities ``n_disp[b]`` + BLOCK_FIXED_WORK (all equal when None)."""
     work = np.ones(n_blocks) if n_disp is None else np.asarray(n_disp, float) + BLOCK_FIXED_WORK
-    cum = np.concatenate([[0.0], np.cumsum(work)])
+    return np.concatenate([[0.0], np.cumsum(work)])
+
+
+def _blocks(n_blocks: int, n: int, n_disp=None, unit_s: tuple[float, float] | None = None) -> list[tuple[int, int]]:
+    """Split row blocks into ``n`` spans of about equal estimated work (``_block_work``). With two
+    spans and ``unit_s`` = (first, second) thread's seconds per unit of estimated work, the cut
+    is the block boundary where the later of the two would finish first. The kernel's sub-bands
+    are aligned groups of blocks whatever the split, so results do not depend on it."""
+    n = max(1, min(int(n), n_blocks // MIN_BLOCKS_PER_THREAD))
+    cum = _block_work(n_blocks, n_disp)
+    if n == 2 and unit_s is not None:
+        cut = 1 + int(np.argmin(np.maximum(cum[1:-1] * unit_s[0], (cum[-1] - cum[1:-1]) * unit_s[1])))
+        return [(0, cut), (cut, n_blocks)]
     edges = [int(np.argmin(np.abs(cum - cum[-1] * k / n))) for k in range(n + 1)]
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
@@ -308,6 +324,7 @@ class BTDPMatcher:
         self._out = None  # kernel outputs, reused
         self._lock = threading.Lock()  # one call at a time uses the scratch
         self._coarse = None  # the half-size matcher (itself coarse-to-fine), made on first use
+        self._unit_s, self._unit_shape = None, None  # two threads: s per unit of work of each span's thread (_blocks)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -408,9 +425,24 @@ class BTDPMatcher:
         if inputs is None:
             inputs = self._inputs(left_gray, right_gray, _padded_rows(left_gray.shape[0]), parallel)
         job = _KernelJob(self, left_gray.shape, bounds, inputs)
-        spans = _blocks(job.n_blocks, self.params.threads if parallel else 1, job.n_disp)
+        if self._unit_shape != left_gray.shape:  # (a new image size starts from the estimate alone)
+            self._unit_shape, self._unit_s = left_gray.shape, None
+        spans = _blocks(job.n_blocks, self.params.threads if parallel else 1, job.n_disp, self._unit_s)
         job.reserve(len(spans))
-        self._run_spans(spans, lambda i: job.run(spans[i][0], spans[i][1], i))
+        took = [0.0] * len(spans)
+
+        def run(i):
+            t0 = time.perf_counter()
+            job.run(spans[i][0], spans[i][1], i)
+            took[i] = time.perf_counter() - t0
+
+        self._run_spans(spans, run)
+        if len(spans) == 2 and min(took) > 0:
+            cum = _block_work(job.n_blocks, job.n_disp)
+            cut = spans[0][1]
+            seen = (took[0] / cum[cut], took[1] / (cum[-1] - cum[cut]))
+            prev = seen if self._unit_s is None else self._unit_s
+            self._unit_s = tuple(a + BALANCE_WEIGHT * (b - a) for a, b in zip(prev, seen))
         return job.outputs()
 
     def _uses_coarse_to_fine(self, width_px: int) -> bool:

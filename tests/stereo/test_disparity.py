@@ -277,3 +277,27 @@ def test_coarse_pair_pixels_are_exact_two_by_two_means(rng, shape):
     ref = padded.reshape(-(-h // 2), 2, -(-w // 2), 2).mean(axis=(1, 3))
     assert out.shape == ref.shape
     assert np.abs(out - ref).max() <= 0.5  # the mean, rounded to uint8
+
+
+def test_two_spans_follow_each_threads_measured_speed():
+    from casnav.stereo.disparity import _block_work, _blocks
+
+    n_disp = np.full(30, 20)
+    cum = _block_work(30, n_disp)
+    (a, cut), (c, b) = _blocks(30, 2, n_disp, unit_s=(2.0, 1.0))  # the first thread half as fast
+    assert (a, b, c) == (0, 30, cut) and cum[cut] / cum[-1] == pytest.approx(1 / 3, abs=0.04)
+    assert _blocks(30, 2, n_disp, unit_s=(1.0, 1.0)) == _blocks(30, 2, n_disp)
+
+
+def test_a_two_thread_matcher_gives_the_same_maps_while_its_split_adapts(rng):
+    left, right, _, _ = layered_pair(rng, h=96, w=96)
+    one = BTDPMatcher(replace(DepthParams(), ndisp=16, threads=1))
+    two = BTDPMatcher(replace(DepthParams(), ndisp=16, threads=2))
+    try:
+        want = one.compute(left, right)[0]
+        for _ in range(4):  # each call times its spans and moves the next call's cut
+            np.testing.assert_array_equal(two.compute(left, right)[0], want)
+        assert two._unit_s is not None
+    finally:
+        one.close()
+        two.close()
