@@ -325,6 +325,9 @@ class BTDPMatcher:
         self._lock = threading.Lock()  # one call at a time uses the scratch
         self._coarse = None  # the half-size matcher (itself coarse-to-fine), made on first use
         self._unit_s, self._unit_shape = None, None  # two threads: s per unit of work of each span's thread (_blocks)
+        self._overlap_s, self._overlap_shape = None, None  # _coarse_overlapped's timing model (_timed_overlap)
+        self._overlap_units = True  # (that model is still the estimate in work units)
+        self._warm = False  # the first call's timings are not learnt from (numba loads its code then)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -437,7 +440,7 @@ class BTDPMatcher:
             took[i] = time.perf_counter() - t0
 
         self._run_spans(spans, run)
-        if len(spans) == 2 and min(took) > 0:
+        if len(spans) == 2 and min(took) > 0 and self._warm:
             cum = _block_work(job.n_blocks, job.n_disp)
             cut = spans[0][1]
             seen = (took[0] / cum[cut], took[1] / (cum[-1] - cum[cut]))
@@ -468,7 +471,9 @@ class BTDPMatcher:
             else:
                 bounds = self.coarse_bounds(left_gray, right_gray, parallel) if c2f else None
                 raw_t = self._raw_t(left_gray, right_gray, bounds, parallel=parallel)
-            return self._finish(raw_t, left_gray, pool)
+            out = self._finish(raw_t, left_gray, pool)
+            self._warm = True
+            return out
 
     def _finish(self, raw_t, left_gray: np.ndarray, pool) -> tuple[np.ndarray, np.ndarray]:
         """``compute``'s maps from the kernel's outputs: post-processing (two bands in parallel
@@ -488,11 +493,26 @@ class BTDPMatcher:
         (d0, c0), (d1, c1) = top.result(), bottom
         return np.concatenate([d0, d1]), np.concatenate([c0, c1])
 
+    def _timed_overlap(self, took: dict) -> list[float]:
+        """``_coarse_overlapped``'s timing model after a call that measured ``took`` (some of: pc,
+        pw the two preparations in s; uc, uw each thread's s per unit of coarse kernel work):
+        averaged into the previous one (BALANCE_WEIGHT); a first call's model, in estimated work
+        units, is replaced by what was measured once all four are known."""
+        model = list(self._overlap_s)
+        if self._overlap_units and len(took) < 4:
+            return model
+        for i, key in enumerate(("pc", "pw", "uc", "uw")):
+            if key in took:
+                model[i] = took[key] if self._overlap_units else model[i] + BALANCE_WEIGHT * (took[key] - model[i])
+        self._overlap_units = False
+        return model
+
     def _coarse_overlapped(self, left_gray: np.ndarray, right_gray: np.ndarray, pool):
         """(bounds, full-size kernel inputs) with the work on two threads: a worker prepares the
         full-size inputs and then runs the last row blocks of the coarse kernel, while this thread
-        prepares the coarse inputs and runs its first blocks, the split balancing the two
-        (``FULL_PREP_WORK``). A coarse pass that is itself coarse-to-fine runs whole on this
+        prepares the coarse inputs and runs its first blocks, the split balancing the two: on a
+        first call by the estimate (``FULL_PREP_WORK``), then by the timings of the previous
+        calls (``_timed_overlap``). A coarse pass that is itself coarse-to-fine runs whole on this
         thread instead. The bounds are those of ``coarse_bounds``."""
         h, w = left_gray.shape
         hp = _padded_rows(h)
@@ -507,28 +527,43 @@ class BTDPMatcher:
             job.reserve(2)
             block_work = (job.n_disp + BLOCK_FIXED_WORK) * lc.shape[1]
             cum = np.concatenate([[0.0], np.cumsum(block_work)])
-            prep = FULL_PREP_WORK * h * w
-            # this thread: coarse prep (1/4 of the full one) + blocks [0, k); the worker: full prep + [k, n)
-            k = int(np.argmin(np.maximum(prep / COARSE_SCALE ** 2 + cum, prep + cum[-1] - cum)))
+            if self._overlap_shape != (h, w):  # this thread: coarse prep + blocks [0, k); the
+                prep = FULL_PREP_WORK * h * w  # worker: full prep (4x the coarse one) + [k, n)
+                self._overlap_shape, self._overlap_s = (h, w), [prep / COARSE_SCALE ** 2, prep, 1.0, 1.0]
+                self._overlap_units = True
+            pc, pw, uc, uw = self._overlap_s  # (seconds, or estimated work units on a first call)
+            k = int(np.argmin(np.maximum(pc + uc * cum, max(pc, pw) + uw * (cum[-1] - cum))))
             coarse_ready = threading.Event()
+            took = {}
 
             def worker():
+                t0 = time.perf_counter()
                 inputs = self._inputs(left_gray, right_gray, hp, False)
+                t1 = time.perf_counter()
+                took["pw"] = t1 - t0
                 if k < job.n_blocks:
                     coarse_ready.wait()
                     if job.inputs is not None:  # (None: this thread failed preparing them)
+                        t2 = time.perf_counter()
                         job.run(k, job.n_blocks, 1)
+                        took["uw"] = (time.perf_counter() - t2) / (cum[-1] - cum[k])
                 return inputs
 
             full = pool.submit(worker)
+            t0 = time.perf_counter()
             try:
                 job.inputs = cm._inputs(lc, rc, _padded_rows(lc.shape[0]), parallel=False)
             finally:
                 coarse_ready.set()
+            t1 = time.perf_counter()
+            took["pc"] = t1 - t0
             if k > 0:
                 job.run(0, k, 0)
+                took["uc"] = (time.perf_counter() - t1) / cum[k]
             inputs = full.result()
             coarse_px = cm._finish(job.outputs(), lc, None)[0]
+            if self._warm:
+                self._overlap_s = self._timed_overlap(took)
         return self._bounds_from_coarse(coarse_px, (h, w)), inputs
 
 

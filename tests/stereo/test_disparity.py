@@ -301,3 +301,20 @@ def test_a_two_thread_matcher_gives_the_same_maps_while_its_split_adapts(rng):
     finally:
         one.close()
         two.close()
+
+
+def test_the_overlapped_coarse_pass_learns_its_split_and_keeps_the_maps(rng):
+    # 256 px wide: coarse-to-fine, with a coarse pass small enough to be overlapped with the
+    # full-size preparation on two threads (``_coarse_overlapped``)
+    left, right, _, _ = layered_pair(rng, h=96, w=256, fg=(100, 160))
+    one = BTDPMatcher(replace(DepthParams(), ndisp=16, threads=1))
+    two = BTDPMatcher(replace(DepthParams(), ndisp=16, threads=2))
+    try:
+        want = one.compute(left, right)[0]
+        for _ in range(4):
+            np.testing.assert_array_equal(two.compute(left, right)[0], want)
+        assert not two._overlap_units  # the timing model is in measured seconds now
+        assert all(v > 0 for v in two._overlap_s)
+    finally:
+        one.close()
+        two.close()
