@@ -14,21 +14,21 @@ def fill_rows(disp, out):
     disp, out: (H, W) float32 px (out may not alias disp)."""
     h, w = disp.shape
     nan = np.float32(np.nan)
-    for y in range(h):
+    for y in range(h):  # (selects, not branches: NaN patterns are unpredictable)
+        row = disp[y]
+        o = out[y]
         last = nan
         for x in range(w):  # nearest valid value to the left (or the pixel itself)
-            v = disp[y, x]
-            if v == v:
-                last = v
-            out[y, x] = last
+            v = row[x]
+            last = v if v == v else last
+            o[x] = last
         last = nan
-        for x in range(w - 1, -1, -1):
-            v = disp[y, x]
-            if v == v:
-                last = v
-            elif last == last:
-                lv = out[y, x]
-                out[y, x] = min(lv, last) if lv == lv else last
+        for x in range(w - 1, -1, -1):  # and to the right: the smaller of the two
+            v = row[x]
+            lv = o[x]
+            both = min(lv, last) if lv == lv else last
+            o[x] = v if v == v else (both if last == last else lv)
+            last = v if v == v else last
 
 
 @njit(nogil=True, cache=True)

@@ -67,3 +67,12 @@ def test_post_rows_equals_reference(rng, size, need):
         post_rows(d, flags, margin, y0, y1, np.uint8(need), size, inv_units, conf_margin, out, conf)
         np.testing.assert_array_equal(out, want_d[y0:y1])
         np.testing.assert_array_equal(conf, want_c[y0:y1])
+
+
+@pytest.mark.parametrize("invalid_frac", [0.0, 0.1, 0.3, 0.9, 1.0])
+def test_fill_rows_equals_reference_at_any_density(rng, invalid_frac):
+    d = rng.uniform(0, 30, (12, 31)).astype(np.float32)
+    d[rng.random(d.shape) < invalid_frac] = np.nan
+    out = np.empty_like(d)
+    fill_rows(d, out)
+    np.testing.assert_array_equal(out, fill_reference(d))
