@@ -385,7 +385,7 @@ def test_sigterm_stops_within_a_second_and_leaves_a_valid_recording(jack_env, si
     assert summary["latency_ms"]["p95"] is not None
 
 
-def test_real_stages_fed_twice_too_fast_drop_frames_and_keep_latency_bounded(sim_clip, replayed):
+def test_real_stages_fed_four_times_too_fast_drop_frames_and_keep_latency_bounded(sim_clip, replayed):
     import numpy as np
 
     from casnav.config import Config
@@ -405,7 +405,9 @@ def test_real_stages_fed_twice_too_fast_drop_frames_and_keep_latency_bounded(sim
         proc.close()
     cost_s = float(np.median(cost[2:]))
     results = []
-    with open_source(f"clip:{sim_clip}?loop=1", fps=2.0 / cost_s) as src:
+    # pipelined, the depth and the motion stage run on two threads: at most twice the frames of
+    # the sequential cost go through (fed at twice it, a well balanced pair drops few: 19 % once)
+    with open_source(f"clip:{sim_clip}?loop=1", fps=4.0 / cost_s) as src:
         proc = FrameProcessor(src.rig, cfg)
         pipe = LivePipeline(src, proc, cfg.live, on_result=results.append)
         stats = pipe.run(seconds=max(2.0, 40 * cost_s))
@@ -413,7 +415,7 @@ def test_real_stages_fed_twice_too_fast_drop_frames_and_keep_latency_bounded(sim
     in_flight = stats.frames_in - stats.frames_out - stats.dropped
     assert pipe.pipelined
     assert 0 <= in_flight <= 4  # at most one per queue (capture, stage) and per stage thread
-    assert stats.dropped >= 0.2 * stats.frames_in, stats.to_json()   # about half cannot be processed
+    assert stats.dropped >= 0.3 * stats.frames_in, stats.to_json()   # half or more cannot be processed
     assert stats.latency_ms["count"] == stats.frames_out == len(results)
     # bounded: a frame waits at most for the frame being processed, then takes its own time
     # (per frame, from the stages' own timings, so the bound holds however loaded the machine is)
