@@ -222,6 +222,11 @@ def _block_work(n_blocks: int, n_disp=None) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(work)])
 
 
+def _toward(old: float, new: float) -> float:
+    """A running average of measured times: ``old`` moved BALANCE_WEIGHT of the way to ``new``."""
+    return old + BALANCE_WEIGHT * (new - old)
+
+
 def _blocks(n_blocks: int, n: int, n_disp=None, unit_s: tuple[float, float] | None = None) -> list[tuple[int, int]]:
     """Split row blocks into ``n`` spans of about equal estimated work (``_block_work``). With two
     spans and ``unit_s`` = (first, second) thread's seconds per unit of estimated work, the cut
@@ -445,7 +450,7 @@ class BTDPMatcher:
             cut = spans[0][1]
             seen = (took[0] / cum[cut], took[1] / (cum[-1] - cum[cut]))
             prev = seen if self._unit_s is None else self._unit_s
-            self._unit_s = tuple(a + BALANCE_WEIGHT * (b - a) for a, b in zip(prev, seen))
+            self._unit_s = tuple(_toward(a, b) for a, b in zip(prev, seen))
         return job.outputs()
 
     def _uses_coarse_to_fine(self, width_px: int) -> bool:
@@ -503,7 +508,7 @@ class BTDPMatcher:
             return model
         for i, key in enumerate(("pc", "pw", "uc", "uw")):
             if key in took:
-                model[i] = took[key] if self._overlap_units else model[i] + BALANCE_WEIGHT * (took[key] - model[i])
+                model[i] = took[key] if self._overlap_units else _toward(model[i], took[key])
         self._overlap_units = False
         return model
 
@@ -525,8 +530,7 @@ class BTDPMatcher:
         with cm._lock:
             job = _KernelJob(cm, lc.shape, None, None)  # (its inputs follow below)
             job.reserve(2)
-            block_work = (job.n_disp + BLOCK_FIXED_WORK) * lc.shape[1]
-            cum = np.concatenate([[0.0], np.cumsum(block_work)])
+            cum = _block_work(job.n_blocks, job.n_disp) * lc.shape[1]  # (per pixel column, as the prep)
             if self._overlap_shape != (h, w):  # this thread: coarse prep + blocks [0, k); the
                 prep = FULL_PREP_WORK * h * w  # worker: full prep (4x the coarse one) + [k, n)
                 self._overlap_shape, self._overlap_s = (h, w), [prep / COARSE_SCALE ** 2, prep, 1.0, 1.0]
