@@ -43,15 +43,25 @@ class MotionParams:
     focus_radius_px: float = 20.0      # radius around a focus point where denser corners are detected, px
     focus_min_distance_px: float = 3.0  # corner spacing (and "already tracked" radius) there, px
     focus_max_new: int = 0             # at most this many focus corners started per frame (may exceed max_tracks); 0 = off
+                                       # (e2e sim 101+102, 30 / 60 with focus_prob 0.3: recall 0.662 -> 0.735 / 0.726,
+                                       # movers carry 3-5x the tracks, but false alarms 10.7 -> 41.8 / 58.9 per min, F1
+                                       # 0.782 -> 0.734 / 0.700: dense corners also grow around static points briefly
+                                       # judged moving, and a mover's contour tracks with the background's depth make
+                                       # a second object behind it; kept to pixels at the focus point's disparity over
+                                       # the whole LK window: recall 0.683, 24.6 per min, F1 0.739)
 
     # ---------------------------------------------------------------- depth sampling
     min_confidence: float = 0.0        # DepthMap.confidence below this = no depth
+                                       # (0.01 / 0.2, i.e. no depth on filled or weakly supported pixels: e2e F1 0.782 ->
+                                       # 0.759 / 0.774, false alarms 10.7 -> 15.0 / 16.1 per min)
     max_disparity_spread_px: float = 1.0  # 2×2 neighbourhood disparity range above this = depth edge, invalid
     sigma_disparity_px: float = 0.35   # disparity 1-sigma used where the DepthMap gives no sigma, px
     min_disparity_px: float = 0.25     # disparities below this are treated as unknown (too far), px
     edge_radius_px: int = 4            # a point whose (2r+1)² neighbourhood spans a depth edge is judged as an edge point
     edge_disparity_px: float = 1.0     # disparity range in that neighbourhood that makes a depth edge, px
     edge_invalid: bool = True          # invalid disparity in the neighbourhood (sky, holes) also counts as an edge
+    # (a point on a depth edge taking the near side's depth for the objects, as the moving side of an
+    # occluding contour usually is: e2e F1 0.782 -> 0.753, false alarms 10.7 -> 19.3 per min)
     edge_points: str = "contour"       # edge points: "contour" (judged across the occluding contour only) or "skip"
     contour_disparity: bool = False    # contour points also judged by the near side's disparity (False: image residual across the contour only)
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)

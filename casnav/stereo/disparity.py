@@ -206,7 +206,11 @@ FULL_PREP_WORK = 0.12
 # two threads: each call's two kernel spans are timed, and each thread's seconds per unit of
 # estimated work are averaged over the calls (weight of the newest) to place the next call's cut
 # (consecutive calls of a stream, or a bench's repeats, see similar ranges; the work estimate
-# misjudges some blocks, and on this VM the two vCPUs are not always equally fast)
+# misjudges some blocks, and on this VM the two vCPUs are not always equally fast). Handing the
+# blocks out while the threads run instead (here and in the overlapped coarse pass; maps
+# identical) measured no better, interleaved against this over 40 rounds at the six bench
+# sizes: from both ends, a sub-band or half of what is left per claim, 0.97-1.03x the time;
+# costliest sub-band first, the last one block by block, 0.97-1.02x
 BALANCE_WEIGHT = 0.5
 
 
