@@ -105,12 +105,15 @@ def test_real_motion_finds_the_walker_ahead():
     assert s.approach_scored == 0 or s.approach_accuracy >= 0.9, s.to_dict()  # walking ahead: not approaching
 
 
-def run_full_chain(name, seed, seconds):
-    """Dense depth (DepthEstimator) -> MotionTracker -> ObjectTracker on a rendered clip."""
+def run_full_chain(name, seed, seconds, size=(320, 240), first_hit=None):
+    """Dense depth (DepthEstimator) -> MotionTracker -> ObjectTracker on a rendered clip of
+    ``size`` (width, height) px. ``first_hit``: a list that receives the ground-truth depth (m)
+    of the first moving object matched by a reported box (IoU >= 0.3), if any."""
     from casnav.motion.tracker import MotionTracker
+    from casnav.objects.tracking import box_iou
     from casnav.stereo.depth import DepthEstimator
 
-    clip = sim_render.render_scenario(name, seed=seed, seconds=seconds)
+    clip = sim_render.render_scenario(name, seed=seed, seconds=seconds, width=size[0], height=size[1])
     depth_stage = DepthEstimator(clip.rig)
     motion = MotionTracker(clip.rig, seed=0)
     tracker = ObjectTracker(clip.rig, seed=0)
@@ -121,6 +124,9 @@ def run_full_chain(name, seed, seconds):
             depth = depth_stage.compute(fr.left, fr.right)
             motion.track(fr.left, fr.t_s)
             out = tracker.update(motion.classify(depth), depth, fr.t_s)
+            if first_hit is not None and not first_hit:
+                first_hit += [g.depth_m for g in fr.gt.objects if g.moving
+                              and any(box_iou(o.box, g.box) >= 0.3 for o in out.objects)][:1]
             records.append(FrameRecord(i, fr.t_s, fr.gt.objects, tuple(o.to_json() for o in out.objects),
                                        out.nearest))
     finally:
@@ -134,3 +140,17 @@ def test_full_chain_walker_ahead_found_and_standing_still_raises_nothing():
     assert walker.median_depth_error_rel <= 0.07, walker.to_dict()
     stand = run_full_chain("static_stand", seed=3, seconds=3.0)
     assert stand.fp == 0 and stand.false_alarms == 0, stand.to_dict()
+
+
+def test_oak_resolution_sees_the_approaching_car_farther_away():
+    """At the OAK-D's native 640x400 the same code finds a car approaching from ~20 m several
+    metres farther away than at 320x240 (twice the disparity per metre of depth, four times the
+    pixels on the car). Seeds 3-6 gave first detections at 13.8-18.8 m against 9.1-13.3 m and
+    recall 0.50-0.83 against 0.20-0.40; this pins seed 4 (18.2 m / 0.70 against 9.1 m / 0.20)."""
+    near, far = [], []
+    small = run_full_chain("car_approach", seed=4, seconds=4.0, size=(320, 240), first_hit=near)
+    oak = run_full_chain("car_approach", seed=4, seconds=4.0, size=(640, 400), first_hit=far)
+    assert far and far[0] >= 15.0, (far, oak.to_dict())
+    assert not near or far[0] >= near[0] + 4.0, (near, far)
+    assert oak.recall >= small.recall + 0.3, (small.to_dict(), oak.to_dict())
+    assert oak.fp <= 0.1 * max(oak.tp, 1), oak.to_dict()
