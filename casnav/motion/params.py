@@ -27,7 +27,8 @@ class MotionParams:
     corner_min_distance_px: float = 7.0  # minimum spacing of corners, and radius of "already tracked"
                                          # (5: recall 0.61→0.67 but false alarms 15→31/min)
     corner_block_px: int = 5           # Shi–Tomasi structure-tensor window, px
-    lk_window_px: int = 9              # Lucas–Kanade window side, px (7: e2e F1 0.782 -> 0.708, false alarms 10.7 -> 16.1 per min)
+    lk_window_px: int = 9              # Lucas–Kanade window side, px (7: e2e F1 0.782 -> 0.708, false alarms 10.7 -> 16.1 per min;
+                                       # 15 at 640x400: F1 0.850 -> 0.805)
     lk_levels: int = 3                 # pyramid levels above the base image (starting instead where the camera's last
                                        # motion puts a static point, over 1 / 2 levels, failures retried over all:
                                        # e2e F1 0.782 -> 0.744-0.770, false alarms 10.7 -> 12.9-20.4 per min)
@@ -58,11 +59,17 @@ class MotionParams:
     sigma_disparity_px: float = 0.35   # disparity 1-sigma used where the DepthMap gives no sigma, px
     min_disparity_px: float = 0.25     # disparities below this are treated as unknown (too far), px
     edge_radius_px: int = 4            # a point whose (2r+1)² neighbourhood spans a depth edge is judged as an edge point
+                                       # (at 640x400, 8 / 3 / 2: F1 0.850 -> 0.277 / 0.844 / 0.863; with the disparity
+                                       # thresholds below doubled as well: 0.735; both at 0.7 px: 0.639)
     edge_disparity_px: float = 1.0     # disparity range in that neighbourhood that makes a depth edge, px
     edge_invalid: bool = True          # invalid disparity in the neighbourhood (sky, holes) also counts as an edge
     # (a point on a depth edge taking the near side's depth for the objects, as the moving side of an
     # occluding contour usually is: e2e F1 0.782 -> 0.753, false alarms 10.7 -> 19.3 per min)
     edge_points: str = "contour"       # edge points: "contour" (judged across the occluding contour only) or "skip"
+    # (judged instead by whichever fits better, the contour or the point's own depth, as a background
+    # point beside a thin near post would be: F1 0.850 -> 0.863, false alarms 25.7 -> 18.2 per min at
+    # 640x400, but 0.782 -> 0.762 at 320x240, where a walker's silhouette points, on the far side's
+    # depth, then look static: not kept; "skip" at 640x400: 0.784)
     contour_disparity: bool = False    # contour points also judged by the near side's disparity (False: image residual across the contour only)
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)
     texture_sigma: bool = True         # per-point disparity sigma from the local horizontal texture (Cramér–Rao of a 1-D shift), capped by the map's
@@ -86,6 +93,8 @@ class MotionParams:
     moving_sigma_ratio: float = 3.0    # an independent mover's residual spread, in units of the static sigma
                                        # (2.0 / 2.5: e2e F1 0.781 -> 0.754 / 0.777, false alarms 9.6 -> 16.1 / 11.8 per min)
     max_frame_evidence: float = 2.0    # clip of one frame's log-likelihood ratio (one frame cannot raise a point)
+                                       # (1.0 / 1.3 for edge points only: e2e F1 0.782 -> 0.757 / 0.766, delay 0.47 -> 0.60 /
+                                       # 0.53 s; 1.0 at 640x400: 0.850 -> 0.862)
     min_prob: float = 0.01             # log-odds floor (lets a point that starts moving be found quickly)
     max_prob: float = 0.99             # log-odds ceiling (lets a point that stops moving be released)
     moving_threshold: float = 0.5      # moving_prob above this = moving

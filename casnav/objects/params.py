@@ -123,6 +123,8 @@ class ObjectParams:
     box_smoothing: float = 0.5            # weight of the new box in the weighted average (1 = none;
                                           # 0.8: F1 0.735 -> 0.731, FA 15 -> 21/min)
     pos_sigma_px: float = 4.0             # 1-sigma image noise of a box centre, px
+                                          # (6 / 8 at 640x400, the same angle or more: recall 0.825 ->
+                                          # 0.842 / 0.844, false alarms 25.7 -> 28.9 / 32.1 per min)
     disparity_sigma_px: float = 0.1       # 1-sigma error of an object's (median) disparity, px
                                           # (0.2: approaching 0.906 -> 0.860, static_walk FA 0 -> 30/min)
     accel_sigma_mps2: float = 2.0         # process noise: white acceleration, m/s²
