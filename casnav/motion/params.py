@@ -40,6 +40,11 @@ class MotionParams:
     replenish_below: float = 0.75      # re-detect when fewer than this fraction of the tracks after the last detection remain
                                        # (0.9: e2e F1 0.755 -> 0.726, false alarms 13.9 -> 30 per min)
     replenish_every_frames: int = 5    # ... and at least every this many frames (3: F1 0.727, false alarms 24.6 per min)
+                                       # (in between, new corners within 10 px of each track just lost, since a mover loses
+                                       # its tracks far faster, ~19 % per frame for a crossing person, all to the
+                                       # forward-backward check: F1 0.782 -> 0.798 on seeds 101+102 but 0.834 -> 0.837 on
+                                       # 103+104, the crossings better and the far car worse on all four; within the
+                                       # spread between seed pairs, not kept)
     focus_prob: float = 0.5            # tracks with moving_prob above this are focus points: corners are added densely around them
     focus_radius_px: float = 20.0      # radius around a focus point where denser corners are detected, px
     focus_min_distance_px: float = 3.0  # corner spacing (and "already tracked" radius) there, px
