@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from casnav.errors import CasnavError
@@ -19,6 +21,15 @@ def depth_uncertainty(depth_m: np.ndarray, f_px: float, baseline_m: float,
     return (z * z * np.float32(sigma_disparity_px / (f_px * baseline_m))).astype(np.float32)
 
 
+def disparities_for(rig: Rig, params: DepthParams) -> int:
+    """Disparities the depth stage searches on ``rig``: ``params.ndisp``, widened to reach
+    ``params.min_depth_m`` (ceil(f·B / min_depth_m): the 320x240 OAK-D-like rig keeps 48)."""
+    nd = int(params.ndisp)
+    if params.min_depth_m > 0:
+        nd = max(nd, int(np.ceil(rig.f_px * rig.baseline_m / params.min_depth_m)))
+    return nd
+
+
 class DepthEstimator:
     """Dense depth of the left image of a rectified pair from ``rig``.
 
@@ -28,6 +39,8 @@ class DepthEstimator:
 
     def __init__(self, rig: Rig, params: DepthParams = DepthParams()):
         self.rig = rig
+        if params.method != "device":
+            params = replace(params, ndisp=disparities_for(rig, params))
         self.params = params
         self._f_px = rig.f_px
         self._baseline_m = rig.baseline_m

@@ -19,6 +19,11 @@ class DepthParams:
     # Disparities searched 0..ndisp-1, px. 48 suits the 320x240 OAK-D-like rig (f ~ 220 px,
     # B = 0.075 m, f*B ~ 16.5 px*m): depth down to ~0.35 m. SGBM rounds it up to a multiple of 16.
     ndisp: int = 48
+    # The depth stage (which knows the rig) widens ndisp to reach this depth: f*B / min_depth_m
+    # disparities, rounded up (95 for the OAK-D at its native 640x400, f*B ~ 33 px*m, where 48
+    # would stop at 0.69 m). Coarse-to-fine bounds each block's range, so the wider search costs
+    # little. 0 = ndisp as given. m
+    min_depth_m: float = 0.35
     # BT compares "none" (intensity), "xsobel" (x-derivative clipped to +-cap, SGBM's prefilter:
     # robust to exposure differences) or "xsobel+intensity" (sum of both, intensity weighted)
     prefilter: str = "xsobel+intensity"

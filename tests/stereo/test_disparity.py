@@ -167,6 +167,26 @@ def test_depth_estimator_depth_and_uncertainty(rng):
     assert dm.confidence.dtype == np.float32 and 0 <= dm.confidence.min() <= dm.confidence.max() <= 1
 
 
+def test_depth_estimator_searches_down_to_min_depth_on_the_rig(rng):
+    """On the OAK-D's native 640x400 rig (f·B ~ 33 px·m) the default 48 disparities stop at
+    0.69 m; the depth stage widens the search to reach min_depth_m (0.35 m: 95 disparities), so
+    a surface 0.5 m away (66 px) is measured, not aliased to a far one."""
+    left, right, gt, occ = layered_pair(rng, h=48, w=220, d_bg=10, d_fg=66, fg=(130, 200))
+    rig = Rig.from_rectified(440.0, 110.0, 24.0, 0.075, left.shape[1], left.shape[0])
+    fg = (gt == 66) & ~away_zone(gt, occ, EDGE_MARGIN_PX)
+    with DepthEstimator(rig) as est:
+        assert est.params.ndisp == int(np.ceil(440.0 * 0.075 / 0.35)) == 95
+        dm = est.compute(left, right)
+    assert (np.abs(dm.depth_m[fg] - 0.5) < 0.02).mean() > 0.9
+    with DepthEstimator(rig, replace(DepthParams(), min_depth_m=0.0)) as est:  # ndisp as given: 48
+        assert est.params.ndisp == 48
+        dm = est.compute(left, right)
+    assert (np.abs(dm.depth_m[fg] - 0.5) < 0.02).mean() < 0.1
+    small = Rig.from_rectified(220.0, 110.0, 24.0, 0.075, 220, 48)  # the 320x240 rig keeps 48
+    with DepthEstimator(small) as est:
+        assert est.params.ndisp == 48
+
+
 def test_device_method_uses_the_cameras_disparity(rng):
     """Depth method "device": the camera's disparity (0 = invalid, as an OAK-D sends it) becomes
     the depth map; without it, or at another size, a clear error names the frame."""
