@@ -74,7 +74,9 @@ class MotionParams:
     # (judged instead by whichever fits better, the contour or the point's own depth, as a background
     # point beside a thin near post would be: F1 0.850 -> 0.863, false alarms 25.7 -> 18.2 per min at
     # 640x400, but 0.782 -> 0.762 at 320x240, where a walker's silhouette points, on the far side's
-    # depth, then look static: not kept; "skip" at 640x400: 0.784)
+    # depth, then look static: not kept; "skip" at 640x400: 0.784; by the point's own depth only where
+    # most of its LK window lies on the far side, >= 0.7 / 0.5 of it: 0.786 / 0.780 at 320x240, 0.839 /
+    # 0.815 at 640x400)
     contour_disparity: bool = False    # contour points also judged by the near side's disparity (False: image residual across the contour only)
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)
     texture_sigma: bool = True         # per-point disparity sigma from the local horizontal texture (Cramér–Rao of a 1-D shift), capped by the map's
