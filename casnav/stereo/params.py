@@ -22,7 +22,7 @@ class DepthParams:
     # The depth stage (which knows the rig) widens ndisp to reach this depth: f*B / min_depth_m
     # disparities, rounded up (95 for the OAK-D at its native 640x400, f*B ~ 33 px*m, where 48
     # would stop at 0.69 m). Coarse-to-fine bounds each block's range, so the wider search costs
-    # little. 0 = ndisp as given. m
+    # little. Metres; 0 = ndisp as given.
     min_depth_m: float = 0.35
     # BT compares "none" (intensity), "xsobel" (x-derivative clipped to +-cap, SGBM's prefilter:
     # robust to exposure differences) or "xsobel+intensity" (sum of both, intensity weighted)
