@@ -1,4 +1,6 @@
-"""``casnav eval CLIP… [--detections DIR…] [--json] [--out DIR]``: score detections against GT."""
+"""``casnav eval CLIP… [--detections DIR…] [--json] [--out DIR]``: score detections against GT;
+``casnav eval --sim-seeds S… [--size WxH] [--config F]``: the same over every sim scenario of each
+seed (rendered once into OUT/clips/ and reused)."""
 
 from __future__ import annotations
 
@@ -12,7 +14,14 @@ from casnav.errors import CasnavError
 def register(sub) -> None:
     p = sub.add_parser("eval", aliases=["evaluate"],
                        help="score detections against ground truth: object, warning and pixel metrics")
-    p.add_argument("clips", nargs="+", metavar="CLIP", help="clip folders with ground truth")
+    p.add_argument("clips", nargs="*", metavar="CLIP", help="clip folders with ground truth")
+    p.add_argument("--sim-seeds", nargs="+", type=int, metavar="S",
+                   help="also every sim scenario for each of these seeds (rendered into OUT/clips/ on "
+                        "first use; e.g. 201 202)")
+    p.add_argument("--size", default="320x240", metavar="WxH",
+                   help="image size of the --sim-seeds clips (default 320x240; the OAK-D's own: 640x400)")
+    p.add_argument("--seconds", type=float, default=4.0, help="length of the --sim-seeds clips, s (default 4)")
+    p.add_argument("--config", help="TOML configuration of the replay (e.g. [motion] model = \"homography\")")
     p.add_argument("--detections", nargs="+", metavar="DIR",
                    help="replay output folders (detections.jsonl, masks/), one per clip, in order; "
                         "without it the pipeline is run on each clip first (into --out/CLIPNAME)")
@@ -23,9 +32,21 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def evaluate_clips(clips, detections=None, out_dir="eval", progress_factory=None) -> dict:
-    """Library call behind the command: replay when needed, score, write eval.json and plots.
-    Returns the summary dict (``casnav.evaluate.report.summarize``) plus "plots" and "json" paths."""
+def parse_size(text: str) -> tuple[int, int]:
+    """(width, height) px from "WxH"."""
+    try:
+        w, h = (int(v) for v in str(text).lower().split("x"))
+    except ValueError:
+        raise CasnavError(f"--size must be WIDTHxHEIGHT in px, e.g. 640x400 (got {text!r})") from None
+    if w < 16 or h < 16:
+        raise CasnavError(f"--size {text}: the sim renders at least 16x16 px")
+    return w, h
+
+
+def evaluate_clips(clips, detections=None, out_dir="eval", progress_factory=None, config=None) -> dict:
+    """Library call behind the command: replay when needed (with ``config``, None = defaults),
+    score, write eval.json and plots. Returns the summary dict
+    (``casnav.evaluate.report.summarize``) plus "plots" and "json" paths."""
     from casnav.evaluate.report import evaluate_clip, summarize
     from casnav.viz.eval_plots import plot_clip
 
@@ -43,7 +64,7 @@ def evaluate_clips(clips, detections=None, out_dir="eval", progress_factory=None
 
             bar = progress_factory(f"replay {names[k]}") if progress_factory else None
             try:
-                det = replay_clip(clip, out / names[k], None, bar)
+                det = replay_clip(clip, out / names[k], config, bar)
             finally:
                 if bar is not None:
                     bar.close()
@@ -70,7 +91,23 @@ def run(args) -> int:
     from casnav.evaluate.report import format_table
 
     factory = None if args.quiet else (lambda label: ProgressBar(label))
-    summary = evaluate_clips(args.clips, args.detections, args.out or "eval", factory)
+    out = args.out or "eval"
+    clips = list(args.clips)
+    if args.sim_seeds:
+        if args.detections:
+            raise CasnavError("--sim-seeds replays the sim clips itself; it does not take --detections")
+        from casnav.sim.suite import suite_clips
+
+        clips += [str(c) for c in suite_clips(args.sim_seeds, Path(out) / "clips", parse_size(args.size),
+                                              seconds=args.seconds, progress_factory=factory)]
+    if not clips:
+        raise CasnavError("eval: give CLIP folders, or --sim-seeds to score the sim scenarios")
+    config = None
+    if args.config:
+        from casnav.config import load_config
+
+        config = load_config(args.config)
+    summary = evaluate_clips(clips, args.detections, out, factory, config)
     if args.json:
         print(json.dumps({k: v for k, v in summary.items() if k not in ("plots", "json")}, indent=2))
     else:
