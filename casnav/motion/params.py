@@ -85,6 +85,10 @@ class MotionParams:
 
     # ---------------------------------------------------------------- MLESAC
     sigma_track_px: float = 0.5        # 1-sigma KLT localisation noise of a point in its best-textured direction, px
+                                       # (plus 5 / 10 % of each point's predicted displacement from the camera's translation,
+                                       # for errors of the fitted motion: e2e F1 0.782 -> 0.770 / 0.742 at 320x240, 0.850 ->
+                                       # 0.861 / 0.865 at 640x400; the fit's own Cramér–Rao covariance adds only 0.02-0.08
+                                       # of a point's variance (median), at most ~0.6)
     max_anisotropy: float = 100.0      # cap on λ_max/λ_min of a point's structure tensor (its noise grows as sqrt of it)
     homography_sigma_px: float = 0.8   # homography model tolerance (parallax, distortion) added to the tracker noise, px
     confidence: float = 0.95           # probability that at least one minimal sample is all inliers
