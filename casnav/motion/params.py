@@ -65,7 +65,10 @@ class MotionParams:
     min_disparity_px: float = 0.25     # disparities below this are treated as unknown (too far), px
     edge_radius_px: int = 4            # a point whose (2r+1)² neighbourhood spans a depth edge is judged as an edge point
                                        # (at 640x400, 8 / 3 / 2: F1 0.850 -> 0.277 / 0.844 / 0.863; with the disparity
-                                       # thresholds below doubled as well: 0.735; both at 0.7 px: 0.639)
+                                       # thresholds below doubled as well: 0.735; both at 0.7 px: 0.639. 2 px on four
+                                       # seed-pair/size sets: 0.782 -> 0.797 and 0.834 -> 0.836 at 320x240 (seeds 101+102,
+                                       # 103+104), 0.850 -> 0.863 and 0.872 -> 0.868 at 640x400, where R <= 10 m fell
+                                       # 0.846 -> 0.761 on 103+104: not kept; 3 px at 320x240: 0.783)
     edge_disparity_px: float = 1.0     # disparity range in that neighbourhood that makes a depth edge, px
     edge_invalid: bool = True          # invalid disparity in the neighbourhood (sky, holes) also counts as an edge
     # (a point on a depth edge taking the near side's depth for the objects, as the moving side of an
