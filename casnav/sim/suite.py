@@ -14,9 +14,9 @@ from casnav.sim.scenarios import SCENARIOS
 ProgressFactory = Callable[[str], object]  # label -> a progress callable with .close()
 
 
-def suite_clip_name(scenario: str, seed: int, size: tuple[int, int], seconds: float) -> str:
-    """Folder name of one suite clip, e.g. ``crossing_s201_640x400_4s``."""
-    return f"{scenario}_s{int(seed)}_{int(size[0])}x{int(size[1])}_{seconds:g}s"
+def suite_clip_name(scenario: str, seed: int, size: tuple[int, int], seconds: float, fps: float = 15.0) -> str:
+    """Folder name of one suite clip, e.g. ``crossing_s201_640x400_15fps_4s``."""
+    return f"{scenario}_s{int(seed)}_{int(size[0])}x{int(size[1])}_{fps:g}fps_{seconds:g}s"
 
 
 def is_complete(path: Path, n_frames: int) -> bool:
@@ -46,7 +46,7 @@ def suite_clips(seeds: Sequence[int], root: str | Path, size: tuple[int, int] = 
     out = []
     for seed in seeds:
         for name in scenarios:
-            path = root / suite_clip_name(name, seed, size, seconds)
+            path = root / suite_clip_name(name, seed, size, seconds, fps)
             n = render_scenario(name, int(seed), int(size[0]), int(size[1]), fps, seconds).n_frames
             if not is_complete(path, n):
                 bar = progress_factory(f"sim {path.name}") if progress_factory else None
