@@ -74,13 +74,21 @@ class MotionParams:
     # (a point on a depth edge taking the near side's depth for the objects, as the moving side of an
     # occluding contour usually is: e2e F1 0.782 -> 0.753, false alarms 10.7 -> 19.3 per min)
     edge_points: str = "contour"       # edge points: "contour" (judged across the occluding contour only) or "skip"
-    # (judged instead by whichever fits better, the contour or the point's own depth, as a background
-    # point beside a thin near post would be: F1 0.850 -> 0.863, false alarms 25.7 -> 18.2 per min at
-    # 640x400, but 0.782 -> 0.762 at 320x240, where a walker's silhouette points, on the far side's
-    # depth, then look static: not kept; "skip" at 640x400: 0.784; by the point's own depth only where
-    # most of its LK window lies on the far side, >= 0.7 / 0.5 of it: 0.786 / 0.780 at 320x240, 0.839 /
-    # 0.815 at 640x400)
+    # ("skip" at 640x400: F1 0.850 -> 0.784; edge points judged by their own depth only where most of
+    # the LK window lies on the far side, >= 0.7 / 0.5 of it: 0.786 / 0.780 at 320x240, 0.839 / 0.815
+    # at 640x400)
     contour_disparity: bool = False    # contour points also judged by the near side's disparity (False: image residual across the contour only)
+    # An edge point is static when either the contour judgement or its own depth explains it (a
+    # background point beside a thin near post moves with the background, yet the contour judgement
+    # takes the post's depth). Off by default: it makes the stage quieter but slower at 320x240.
+    # e2e F1 / false alarms per min / median delay, seeds 101+102, 103+104, 105+106 (dev), 201+202:
+    # 640x400: 0.850 -> 0.863 / 25.7 -> 18.2, 0.872 -> 0.920 / 24.6 -> 6.4, 0.815 -> 0.817 / 30.0 ->
+    # 21.4, 0.895 -> 0.898 / 10.7 -> 8.6, delay unchanged (0.27-0.30 s), static-scene false alarm
+    # events 6 -> 1 (dev) but 0 -> 1 (201+202); 320x240: 0.782 -> 0.762, 0.834 -> 0.834, 0.776 ->
+    # 0.794, 0.828 -> 0.814, precision up on all (e.g. 0.859 -> 0.936), recall down on all, median
+    # delay 0.40-0.47 -> 0.53 s on the dev pairs, the approaching car's hits fewer on 4 of 6 clips, a
+    # walker's silhouette points (sampled on the far side) looking static; static-scene events 3 -> 0
+    edge_either_side: bool = False
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)
     texture_sigma: bool = True         # per-point disparity sigma from the local horizontal texture (Cramér–Rao of a 1-D shift), capped by the map's
     texture_window_px: int = 5         # side of the matching support over which the horizontal gradient energy is summed, px

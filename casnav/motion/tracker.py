@@ -282,8 +282,9 @@ class MotionTracker:
         edge then or now ("contour" mode) by ``contour_residual_sq`` with the near side's disparity
         (sigma at least its spread over the window, ``contour_spread_noise``), the normal of the
         current frame (else the reference's), and the current disparity only with
-        ``contour_disparity``; NaN without a normal or a near-side disparity. One kernel call
-        (``judge_tracks``)."""
+        ``contour_disparity``; NaN without a normal or a near-side disparity. With
+        ``edge_either_side``, an edge track that its own disparity also judges keeps whichever of
+        the two judgements has the smaller r²/dof. One kernel call (``judge_tracks``), two with that option."""
         win = self.window
         p = self.params
         n = len(win)
@@ -296,12 +297,21 @@ class MotionTracker:
         spread = self._near_disparity_spread() if contour and p.contour_spread_noise else np.zeros(0)
         g = self.geom
         f64 = np.float64
-        return K.judge_tracks(T, np.ascontiguousarray(ref, np.int64), np.ascontiguousarray(win.xy, f64),
-                              np.ascontiguousarray(win.disparity_px, f64),
-                              np.ascontiguousarray(win.sigma_disparity_px, f64), np.ascontiguousarray(win.cov_px2, f64),
-                              np.ascontiguousarray(win.on_edge), np.ascontiguousarray(win.edge_normal, f64),
-                              np.ascontiguousarray(win.near_disparity_px, f64), np.ascontiguousarray(spread, f64),
-                              contour, bool(p.contour_disparity), float(p.sigma_disparity_px), g.f_px, g.cx, g.cy, g.fB)
+        args = (T, np.ascontiguousarray(ref, np.int64), np.ascontiguousarray(win.xy, f64),
+                np.ascontiguousarray(win.disparity_px, f64),
+                np.ascontiguousarray(win.sigma_disparity_px, f64), np.ascontiguousarray(win.cov_px2, f64))
+        rest = (np.ascontiguousarray(win.edge_normal, f64),
+                np.ascontiguousarray(win.near_disparity_px, f64), np.ascontiguousarray(spread, f64))
+        consts = (bool(p.contour_disparity), float(p.sigma_disparity_px), g.f_px, g.cx, g.cy, g.fB)
+        r2, dof = K.judge_tracks(*args, np.ascontiguousarray(win.on_edge), *rest, contour, *consts)
+        if contour and p.edge_either_side:
+            r2o, dofo = K.judge_tracks(*args, np.zeros(win.on_edge.shape, np.bool_), *rest, False, *consts)
+            rows = np.arange(n)
+            edge = (ref >= 0) & (win.on_edge[rows, np.maximum(ref, 0)] | win.on_edge[:, -1])
+            with np.errstate(invalid="ignore"):
+                alt = edge & np.isfinite(r2o) & ~(r2o / dofo >= r2 / dof)
+            r2, dof = np.where(alt, r2o, r2), np.where(alt, dofo, dof)
+        return r2, dof
 
     def _near_disparity_spread(self) -> np.ndarray:
         """(N,) standard deviation over the window of each track's near-side disparity (its own

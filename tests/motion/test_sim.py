@@ -114,3 +114,13 @@ def test_contour_prediction_uses_the_near_sides_disparity_spread_on_real_depth()
     spread = _static_points_flagged("static_walk", MotionParams(contour_spread_noise=True))
     nominal = _static_points_flagged("static_walk", MotionParams(contour_spread_noise=False))
     assert spread < 0.8 * nominal, (spread, nominal)
+
+
+def test_edge_points_judged_by_either_side_flag_fewer_static_points_on_real_depth():
+    """``edge_either_side``: an edge point whose own depth explains its motion (a background
+    point beside a near post or bin, tracked on the background) is not flagged. Walking past
+    street furniture it flagged 0.35-0.55x the static points of the contour judgement alone
+    (seeds 3, 4; 320x240 and 640x400)."""
+    either = _static_points_flagged("static_walk", MotionParams(edge_either_side=True))
+    contour = _static_points_flagged("static_walk", MotionParams(edge_either_side=False))
+    assert either < 0.7 * contour, (either, contour)
