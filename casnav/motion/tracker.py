@@ -284,7 +284,8 @@ class MotionTracker:
         current frame (else the reference's), and the current disparity only with
         ``contour_disparity``; NaN without a normal or a near-side disparity. With
         ``edge_either_side``, an edge track that its own disparity also judges keeps whichever of
-        the two judgements has the smaller r²/dof. One kernel call (``judge_tracks``), two with that option."""
+        the two judgements has the smaller r²/dof (its own where the contour gives none). One
+        kernel call (``judge_tracks``), two with that option."""
         win = self.window
         p = self.params
         n = len(win)
