@@ -34,14 +34,12 @@ def suite_clips(seeds: Sequence[int], root: str | Path, size: tuple[int, int] = 
                 seconds: float = 4.0, scenarios: Sequence[str] = SCENARIOS,
                 progress_factory: ProgressFactory | None = None) -> list[Path]:
     """Clip folders of every scenario for each seed (seed by seed, scenarios in order), under
-    ``root``; missing or unfinished ones are rendered (an interrupted render is redone)."""
+    ``root``; missing or unfinished ones are rendered (an interrupted render is redone). An
+    unknown scenario name is the sim's own error."""
     from casnav.sim.render import render_scenario, write_scenario
 
     if not seeds:
         raise CasnavError("give at least one sim seed (e.g. --sim-seeds 201 202)")
-    unknown = [s for s in scenarios if s not in SCENARIOS]
-    if unknown:
-        raise CasnavError(f"unknown sim scenario {unknown[0]!r}; choose from {', '.join(SCENARIOS)}")
     root = Path(root)
     out = []
     for seed in seeds:
