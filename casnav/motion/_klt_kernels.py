@@ -244,6 +244,18 @@ def laplacian_difference_mean_abs(img):
 _CELL_CAPACITY = 8
 
 
+@njit(nogil=True, cache=True, inline="always")
+def _row_max3(row, out):
+    """out[x] = max(row[x-1], row[x], row[x+1]) for interior x (ends: their own value)."""
+    w = row.size
+    if w == 0:
+        return
+    out[0] = row[0]
+    out[w - 1] = row[w - 1]
+    for x in range(1, w - 1):
+        out[x] = max(max(row[x - 1], row[x]), row[x + 1])
+
+
 @njit(nogil=True, cache=True)
 def select_corners(score, mask, max_corners, quality, min_distance):
     """Shi–Tomasi corner selection as OpenCV's ``goodFeaturesToTrack`` does it on its
@@ -256,29 +268,30 @@ def select_corners(score, mask, max_corners, quality, min_distance):
     best = np.float32(0)
     for y in range(h):
         for x in range(w):
-            if mask[y, x] != 0 and score[y, x] > best:
-                best = score[y, x]
+            best = max(best, score[y, x] if mask[y, x] != 0 else np.float32(0))
     thresh = np.float64(best) * quality
+    # candidates: masked interior pixels above the threshold that no 3x3 neighbour exceeds (the
+    # 3x3 maximum taken separably, rows through a ring of three row maxima: branch-free loops)
+    flag = np.zeros((h, w), np.uint8)
+    ring = np.empty((3, w), np.float32)
     n = 0
+    for y in range(min(h, 2)):
+        _row_max3(score[y], ring[y])
     for y in range(1, h - 1):
+        _row_max3(score[y + 1], ring[(y + 1) % 3])
+        a, b, c = ring[(y - 1) % 3], ring[y % 3], ring[(y + 1) % 3]
+        r, mr, f = score[y], mask[y], flag[y]
         for x in range(1, w - 1):
-            if mask[y, x] != 0 and score[y, x] > thresh:
-                n += 1
+            ok = (mr[x] != 0) & (np.float64(r[x]) > thresh) & (r[x] >= max(max(a[x], b[x]), c[x]))
+            f[x] = ok
+            n += ok
     vals = np.empty(n, np.float32)
     pos = np.empty(n, np.int64)
     n = 0
     for y in range(h - 2, 0, -1):  # reverse row-major: the stable sort then puts later pixels first
         for x in range(w - 2, 0, -1):
-            v = score[y, x]
-            if mask[y, x] == 0 or not v > thresh:
-                continue
-            local_max = True
-            for dy in range(-1, 2):
-                for dx in range(-1, 2):
-                    if score[y + dy, x + dx] > v:
-                        local_max = False
-            if local_max:
-                vals[n] = -v
+            if flag[y, x]:
+                vals[n] = -score[y, x]
                 pos[n] = y * w + x
                 n += 1
     order = np.argsort(vals[:n], kind="mergesort")

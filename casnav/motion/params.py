@@ -31,7 +31,9 @@ class MotionParams:
                                        # 15 at 640x400: F1 0.850 -> 0.805)
     lk_levels: int = 3                 # pyramid levels above the base image (starting instead where the camera's last
                                        # motion puts a static point, over 1 / 2 levels, failures retried over all:
-                                       # e2e F1 0.782 -> 0.744-0.770, false alarms 10.7 -> 12.9-20.4 per min)
+                                       # e2e F1 0.782 -> 0.744-0.770, false alarms 10.7 -> 12.9-20.4 per min;
+                                       # 2 levels, ~20 % less LK time: F1 0.782 / 0.834 / 0.776 -> 0.762 / 0.821 / 0.782
+                                       # on seeds 101+102 / 103+104 / 105+106, recall lower on all three)
     lk_max_iterations: int = 10        # LK iterations per level
     lk_epsilon_px: float = 0.01        # LK convergence threshold, px
     fb_max_error_px: float = 0.5       # forward–backward check: max round-trip error, px

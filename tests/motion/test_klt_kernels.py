@@ -129,3 +129,16 @@ def test_select_corners_matches_reference_and_opencv():
     empty = np.zeros((20, 20), np.uint8)
     assert KK.select_corners(cv2.cornerMinEigenVal(empty, 5, ksize=3), np.full((20, 20), 255, np.uint8), 10,
                              0.01, 3.0).shape == (0, 2)
+
+
+def test_select_corners_matches_reference_on_plateaus_and_tiny_images():
+    # quantised scores make 3x3 plateaus (ties everywhere), random masks, images down to 1x1:
+    # the separable 3x3 maximum and the candidate order must still be the reference's
+    rng = np.random.default_rng(11)
+    for _ in range(150):
+        h, w = (int(v) for v in rng.integers(1, 24, 2))
+        score = (np.round(rng.random((h, w)) * rng.choice([3, 8, 1000])) / 8).astype(np.float32)
+        mask = np.where(rng.random((h, w)) < 0.8, 255, 0).astype(np.uint8)
+        want, md = int(rng.integers(1, 40)), float(rng.choice([1.0, 2.0, 3.5]))
+        np.testing.assert_array_equal(KK.select_corners(score, mask, want, 0.01, md),
+                                      ref_select_corners(score, mask, want, 0.01, md))
