@@ -82,7 +82,8 @@ class MotionParams:
     contour_disparity: bool = False    # contour points also judged by the near side's disparity (False: image residual across the contour only)
     # An edge point is static when either the contour judgement or its own depth explains it (a
     # background point beside a thin near post moves with the background, yet the contour judgement
-    # takes the post's depth). Off by default: it makes the stage quieter but slower at 320x240.
+    # takes the post's depth). Off by default at 320x240 (on at 640x400, next parameter): there it
+    # makes the stage quieter but slower.
     # e2e F1 / false alarms per min / median delay, seeds 101+102, 103+104, 105+106 (dev), 201+202:
     # 640x400: 0.850 -> 0.863 / 25.7 -> 18.2, 0.872 -> 0.920 / 24.6 -> 6.4, 0.815 -> 0.817 / 30.0 ->
     # 21.4, 0.895 -> 0.898 / 10.7 -> 8.6, delay unchanged (0.27-0.30 s), static-scene false alarm
@@ -91,6 +92,14 @@ class MotionParams:
     # delay 0.40-0.47 -> 0.53 s on the dev pairs, the approaching car's hits fewer on 4 of 6 clips, a
     # walker's silhouette points (sampled on the far side) looking static; static-scene events 3 -> 0
     edge_either_side: bool = False
+    # ... and, whatever edge_either_side says, on rigs where the LK window spans less than this angle
+    # (lk_window_px / f_px, mrad; 0 = never): 9 px span 41 mrad on the 320x240 sim rig (f 220 px),
+    # where the option costs recall and delay (above), and 20 mrad at the OAK-D's 640x400 (f ~440 px),
+    # where it made every one of the four seed pairs measured better (F1, precision, nearest hit,
+    # false alarms; figures above) -- there a KLT window straddling a contour covers half the angle
+    # of the scene, so fewer of a mover's own points are judged by the background behind it (the
+    # 640x400 figures in the other comments of this file were measured without it)
+    either_side_max_window_mrad: float = 30.0
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)
     texture_sigma: bool = True         # per-point disparity sigma from the local horizontal texture (Cramér–Rao of a 1-D shift), capped by the map's
     texture_window_px: int = 5         # side of the matching support over which the horizontal gradient energy is summed, px
@@ -134,5 +143,7 @@ class MotionParams:
             raise ValueError(f"MotionParams.confidence must be in (0, 1), got {self.confidence}")
         if self.edge_points not in EDGE_MODES:
             raise ValueError(f"MotionParams.edge_points must be one of {EDGE_MODES}, got {self.edge_points!r}")
+        if not self.either_side_max_window_mrad >= 0.0:
+            raise ValueError(f"MotionParams.either_side_max_window_mrad must be >= 0, got {self.either_side_max_window_mrad}")
         if not 0.0 < self.min_prob < self.prior_moving < self.max_prob < 1.0:
             raise ValueError("MotionParams needs 0 < min_prob < prior_moving < max_prob < 1")

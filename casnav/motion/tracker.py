@@ -97,6 +97,14 @@ def texture_disparity_sigma(gray: np.ndarray, pts: np.ndarray, window_px: int, f
     return np.fmax(np.nan_to_num(s, nan=np.inf, posinf=np.inf), floor_px)
 
 
+def either_side_judgement(params: MotionParams, f_px: float) -> bool:
+    """Whether edge tracks are judged by either side (``edge_either_side``): when the option is
+    set, or when the LK window spans less than ``either_side_max_window_mrad`` on a rig of focal
+    length ``f_px`` px (a high-resolution camera such as the OAK-D at 640x400)."""
+    window_mrad = 1000.0 * params.lk_window_px / float(f_px)
+    return bool(params.edge_either_side or window_mrad < params.either_side_max_window_mrad)
+
+
 class MotionTracker:
     """Sparse independent-motion stage. See the module docstring.
 
@@ -111,6 +119,7 @@ class MotionTracker:
         self.geom = StereoGeometry.from_rig(rig)
         self.klt = KLTTracker(params)
         self.evidence = TrackEvidence(params)
+        self.either_side = either_side_judgement(params, rig.f_px)
         self.reset()
 
     def reset(self) -> None:
@@ -283,9 +292,9 @@ class MotionTracker:
         (sigma at least its spread over the window, ``contour_spread_noise``), the normal of the
         current frame (else the reference's), and the current disparity only with
         ``contour_disparity``; NaN without a normal or a near-side disparity. With
-        ``edge_either_side``, an edge track that its own disparity also judges keeps whichever of
-        the two judgements has the smaller r²/dof (its own where the contour gives none). One
-        kernel call (``judge_tracks``), two with that option."""
+        ``either_side`` (``either_side_judgement``), an edge track that its own disparity also
+        judges keeps whichever of the two judgements has the smaller r²/dof (its own where the
+        contour gives none). One kernel call (``judge_tracks``), two with that option."""
         win = self.window
         p = self.params
         n = len(win)
@@ -305,7 +314,7 @@ class MotionTracker:
                 np.ascontiguousarray(win.near_disparity_px, f64), np.ascontiguousarray(spread, f64))
         consts = (bool(p.contour_disparity), float(p.sigma_disparity_px), g.f_px, g.cx, g.cy, g.fB)
         r2, dof = K.judge_tracks(*args, np.ascontiguousarray(win.on_edge), *rest, contour, *consts)
-        if contour and p.edge_either_side:
+        if contour and self.either_side:
             r2o, dofo = K.judge_tracks(*args, np.zeros(win.on_edge.shape, np.bool_), *rest, False, *consts)
             rows = np.arange(n)
             edge = (ref >= 0) & (win.on_edge[rows, np.maximum(ref, 0)] | win.on_edge[:, -1])

@@ -107,6 +107,22 @@ def test_params_are_checked():
         MotionParams(model="affine")
     with pytest.raises(ValueError, match="window"):
         MotionParams(window_frames=1)
+    with pytest.raises(ValueError, match="either_side_max_window_mrad"):
+        MotionParams(either_side_max_window_mrad=-1.0)
+
+
+def test_either_side_judgement_follows_the_rigs_angular_resolution():
+    from casnav.motion.tracker import either_side_judgement
+    from casnav.rig import Rig
+
+    p = MotionParams()  # LK window 9 px, limit 30 mrad
+    assert not either_side_judgement(p, 220.0)  # 41 mrad: the 320x240 sim rig
+    assert either_side_judgement(p, 440.0)  # 20 mrad: the OAK-D at 640x400
+    assert either_side_judgement(MotionParams(edge_either_side=True), 220.0)
+    assert not either_side_judgement(MotionParams(either_side_max_window_mrad=0.0), 440.0)
+    assert either_side_judgement(p, 1000.0 * 9 / 29.9) and not either_side_judgement(p, 1000.0 * 9 / 30.1)
+    oak = Rig.from_rectified(f_px=440.0, cx=320.0, cy=200.0, baseline_m=0.075, width=640, height=400)
+    assert MotionTracker(oak).either_side and not MotionTracker(RIG).either_side
 
 
 def test_depth_map_of_the_wrong_size_is_a_clear_error():
