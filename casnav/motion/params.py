@@ -38,6 +38,13 @@ class MotionParams:
     lk_epsilon_px: float = 0.01        # LK convergence threshold, px
     fb_max_error_px: float = 0.5       # forward–backward check: max round-trip error, px
                                        # (0.7 / 1.0: e2e recall 0.632 -> 0.655 / 0.662 but false alarms 13.9 -> 20.4 / 21.4 per min)
+    # (a second opinion on each new track's first step, against periodic texture: LK again over 1 level from where
+    # the established tracks' median motion puts it, taking that match (or dropping the track) when it lands
+    # >= fb_max_error_px away with a smaller patch difference. It removed the static-walk false alarm of seed 102
+    # at 640x400 (four new corners on a facade's windows locked onto the next window, ~27 px off, both ways),
+    # touched no mover's track, but e2e F1 take / drop: 640x400 0.863 -> 0.873 / 0.866 (101+102), 0.920 -> 0.911,
+    # 0.817 -> 0.818; 320x240 0.782 -> 0.775 / 0.772, 0.834 -> 0.836 / 0.828, 0.776 -> 0.757; and against the
+    # sim's ground truth the taken match was the better one in 62-81 % of cases only: not kept)
     border_px: float = 3.0             # tracks closer than this to the image edge are dropped
     replenish_below: float = 0.75      # re-detect when fewer than this fraction of the tracks after the last detection remain
                                        # (0.9: e2e F1 0.755 -> 0.726, false alarms 13.9 -> 30 per min)

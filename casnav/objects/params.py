@@ -125,10 +125,21 @@ class ObjectParams:
     pos_sigma_px: float = 4.0             # 1-sigma image noise of a box centre, px
                                           # (6 / 8 at 640x400, the same angle or more: recall 0.825 ->
                                           # 0.842 / 0.844, false alarms 25.7 -> 28.9 / 32.1 per min)
+                                          # (plus 5 / 10 % of the detection box's width / height, the
+                                          # measured jitter of raw detection centres (MAD 5-10 %): F1
+                                          # 0.782 / 0.834 / 0.776 -> 0.787 / 0.832 / 0.781 at 320x240 on
+                                          # seeds 101-106 (10 %: 0.775 on 101+102), 640x400 0.863 / 0.920 /
+                                          # 0.817 -> 0.872 / 0.919 / 0.825 with recall and nearest hit up
+                                          # on all three but false alarms up 1.1-6.4 per min and a new
+                                          # static-walk event; not kept. Skipping the Mahalanobis gate for
+                                          # tracks younger than 3 hits: 0.776 / 0.865, false alarms +3 / +6)
     disparity_sigma_px: float = 0.1       # 1-sigma error of an object's (median) disparity, px
                                           # (0.2: approaching 0.906 -> 0.860, static_walk FA 0 -> 30/min)
     accel_sigma_mps2: float = 2.0         # process noise: white acceleration, m/s²
     init_speed_sigma_mps: float = 3.0     # prior 1-sigma of a new track's velocity, m/s
+                                          # (0.5 m/s for the vertical component, movers being ground-bound:
+                                          # F1 0.782 -> 0.776 at 320x240, 0.863 -> 0.877 at 640x400, but the
+                                          # median delay 0.47 -> 0.53 / 0.30 -> 0.37 s)
     min_velocity_hits: int = 3            # measurements before a velocity is reported
     static_speed_mps: float = 0.4         # not reported while its ground speed is below this:
                                           # speed + static_sigmas * sigma_speed < static_speed_mps
