@@ -136,6 +136,15 @@ class ObjectParams:
     disparity_sigma_px: float = 0.1       # 1-sigma error of an object's (median) disparity, px
                                           # (0.2: approaching 0.906 -> 0.860, static_walk FA 0 -> 30/min)
     accel_sigma_mps2: float = 2.0         # process noise: white acceleration, m/s²
+    range_accel_sigma_mps2: float = 1.0   # process noise of the range filter (the range rate's own
+                                          # white acceleration), m/s². 2 (as the 3-D filter): approaching
+                                          # accuracy 0.949 / 0.956 / 0.922 (seeds 101-106, 320x240) and
+                                          # 0.965 / 0.955 / 0.973 (640x400); 1: 0.954 / 0.964 / 0.942 and
+                                          # 0.967 / 0.968 / 0.977 (the slow walkers ahead, 0.1 m/s closing,
+                                          # cross the 0.3 m/s threshold less often; the cars unchanged; the
+                                          # detections identical). In a 1-D model of this filter a sudden
+                                          # 0 -> 3 (1) m/s approach is flagged after 0.2 s (0.33 s) instead
+                                          # of 0.13 s (0.2 s)
     init_speed_sigma_mps: float = 3.0     # prior 1-sigma of a new track's velocity, m/s
                                           # (0.5 m/s for the vertical component, movers being ground-bound:
                                           # F1 0.782 -> 0.776 at 320x240, 0.863 -> 0.877 at 640x400, but the

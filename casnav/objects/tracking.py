@@ -154,7 +154,8 @@ class MultiObjectTracker:
         tr.P = F @ tr.P @ F.T + Q
         if tr.range_x is not None:
             Fr = np.array([[1.0, dt], [0.0, 1.0]])
-            Qr = q * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+            qr = self.params.range_accel_sigma_mps2 ** 2
+            Qr = qr * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
             tr.range_x = Fr @ tr.range_x
             tr.range_P = Fr @ tr.range_P @ Fr.T + Qr
         # the box follows the projected centre and scales with 1/Z
