@@ -158,14 +158,14 @@ class ObjectParams:
 
     # --- approaching / ranking -------------------------------------------------------------------
     approach_speed_mps: float = 0.3       # closing speed above which an object is "approaching"
-                                          # (requiring it by 1 / 2 sigmas of the range-rate estimate: accuracy
-                                          # 0.949 / 0.956 / 0.922 -> 0.954 / 0.967 / 0.920 at 320x240 (2 sigmas:
-                                          # 0.892 / 0.924 / 0.869), up on the slow walkers ahead but down on the
-                                          # approaching car (1.0 -> 0.84-0.91) and the crossings (0.97 -> 0.69):
-                                          # a hazard's flag comes later; not kept)
                                           # (the range-rate point estimate; requiring it 0.5 / 1 sigma
                                           # below: approaching 0.952 -> 0.966 / 0.952 on 101+102 but
-                                          # 0.998 -> 0.993 / 0.968 on unseen 201+202)
+                                          # 0.998 -> 0.993 / 0.968 on unseen 201+202; re-measured with
+                                          # today's filter, 1 / 2 sigmas on seeds 101-106 at 320x240:
+                                          # 0.949 / 0.956 / 0.922 -> 0.954 / 0.967 / 0.920 and 0.892 /
+                                          # 0.924 / 0.869, up on slow walkers ahead but down on the
+                                          # approaching car, 1.0 -> 0.84-0.91, and the crossings: a
+                                          # hazard's flag comes later)
 
     # --- range rate from image expansion (looming) -----------------------------------------------
     expansion_frames: int = 5             # the object's points are compared with their positions up
