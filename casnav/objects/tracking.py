@@ -8,12 +8,11 @@ ground, expressed in the current camera frame:
     x_pred = R (x + v dt) + t,    v_pred = R v.
 
 The range rate of an object relative to the wearer comes from a second, 1-D constant-velocity filter
-(process noise ``range_accel_sigma_mps2``) of the measured range |X| (its noise the depth error along the line of sight) and, when the
-detection carries one, of the range rate measured from the image expansion of its points
-(``casnav.objects.expansion``), so neither the camera's velocity estimate nor the ground velocity
-adds its noise to it. The object is
-approaching when the range rate is below ``-approach_speed_mps``, and its time to contact is
-range / closing speed.
+(process noise ``range_accel_sigma_mps2``) of the measured range |X| (its noise the depth error
+along the line of sight) and, when the detection carries one, of the range rate measured from the
+image expansion of its points (``casnav.objects.expansion``), so neither the camera's velocity
+estimate nor the ground velocity adds its noise to it. The object is approaching when the range
+rate is below ``-approach_speed_mps``, and its time to contact is range / closing speed.
 
 Association is greedy on box IoU between the predicted and the detected boxes, gated on IoU, on
 the depth ratio and on the Mahalanobis distance of the measured centre from the predicted one (so
