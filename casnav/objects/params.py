@@ -74,6 +74,10 @@ class ObjectParams:
                                           # on ground-like pixels is not an object (false points on
                                           # ground texture/shadows; a mover rises above the ground;
                                           # 1 = off: F1 0.755 -> 0.735, P 0.939 -> 0.908)
+                                          # (dropping every moving point on ground-like or ground-plane
+                                          # pixels before the boxes are fitted, against paving seams merged
+                                          # into a walker's box at 640x400: F1 0.782 -> 0.691 at 320x240,
+                                          # where it eats the movers' own points; 0.817 -> 0.823 at 640)
     ground_plane: bool = True             # masks also stay off pixels near a plane fitted to the
                                           # disparity map (objects/ground.py; a group's rejection
                                           # above keeps the gradient test). Sim 101+102 / 201+202:
