@@ -77,7 +77,11 @@ class ObjectParams:
                                           # (dropping every moving point on ground-like or ground-plane
                                           # pixels before the boxes are fitted, against paving seams merged
                                           # into a walker's box at 640x400: F1 0.782 -> 0.691 at 320x240,
-                                          # where it eats the movers' own points; 0.817 -> 0.823 at 640)
+                                          # where it eats the movers' own points; 0.817 -> 0.823 at 640;
+                                          # only points ground by both tests: 0.782 / 0.834 / 0.776 ->
+                                          # 0.773 / 0.831 / 0.775 at 320x240 (recall and delay worse on
+                                          # all), 0.863 / 0.920 / 0.817 -> 0.882 / 0.907 / 0.831 at 640,
+                                          # false alarms 6.4 -> 16.1 per min on 103+104)
     ground_plane: bool = True             # masks also stay off pixels near a plane fitted to the
                                           # disparity map (objects/ground.py; a group's rejection
                                           # above keeps the gradient test). Sim 101+102 / 201+202:
