@@ -29,6 +29,10 @@ import numpy as np
 from numba import njit
 
 LANES = 16  # scanlines per block (innermost axis: one AVX-512 float32 vector)
+# (measured, not kept: 32 lanes with SUBBAND_BLOCKS = 2, the same 64-row cost groups and the
+# same maps, ran 1-2 % faster on the six Middlebury cases and 0-2 % slower on the sim frames,
+# interleaved in one process; the 6 % seen first came from 32-row coarse percentiles, narrower
+# ranges that cost eval F1 0.002-0.008)
 VECTOR = 16  # float32 elements of one AVX-512 vector
 SUBBAND_BLOCKS = 4  # blocks whose costs are computed together (long SIMD loops over rows)
 INF = np.float32(1e9)  # "impossible" cost; never reached by real sums (< 2^24)

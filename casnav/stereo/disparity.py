@@ -506,8 +506,14 @@ class BTDPMatcher:
         """``_coarse_overlapped``'s timing model after a call that measured ``took`` (some of: pc,
         pw the two preparations in s; uc, uw each thread's s per unit of coarse kernel work):
         averaged into the previous one (BALANCE_WEIGHT); a first call's model, in estimated work
-        units, is replaced by what was measured once all four are known."""
+        units, is replaced by what was measured. A call whose split gave one thread no coarse
+        block measured one per-unit speed only: the other thread, running the same kernel, is
+        taken to be as fast (otherwise a first split that puts every block on one side would
+        never be measured out of the estimate)."""
         model = list(self._overlap_s)
+        took = dict(took)
+        if self._overlap_units and ("uc" in took) != ("uw" in took):
+            took["uw" if "uc" in took else "uc"] = took.get("uc", took.get("uw"))
         if self._overlap_units and len(took) < 4:
             return model
         for i, key in enumerate(("pc", "pw", "uc", "uw")):

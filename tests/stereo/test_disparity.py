@@ -323,6 +323,24 @@ def test_a_two_thread_matcher_gives_the_same_maps_while_its_split_adapts(rng):
         two.close()
 
 
+def test_the_overlap_model_leaves_its_estimate_when_one_thread_ran_no_coarse_block():
+    # a first split that put every coarse block on one thread measured one per-unit speed only:
+    # the other thread (same kernel) is taken to be as fast, so the model is in seconds from then
+    m = BTDPMatcher(replace(DepthParams(), threads=2))
+    try:
+        m._overlap_s, m._overlap_units = [100.0, 400.0, 1.0, 1.0], True  # estimated work units
+        model = m._timed_overlap({"pc": 2e-4, "pw": 8e-4, "uc": 3e-8})
+        assert not m._overlap_units
+        assert model == [2e-4, 8e-4, 3e-8, 3e-8]
+        m._overlap_s, m._overlap_units = [100.0, 400.0, 1.0, 1.0], True
+        assert m._timed_overlap({"pc": 2e-4, "pw": 8e-4, "uw": 5e-8}) == [2e-4, 8e-4, 5e-8, 5e-8]
+        m._overlap_s, m._overlap_units = [100.0, 400.0, 1.0, 1.0], True
+        assert m._timed_overlap({"pc": 2e-4}) == [100.0, 400.0, 1.0, 1.0]  # too little to leave it
+        assert m._overlap_units
+    finally:
+        m.close()
+
+
 def test_the_overlapped_coarse_pass_learns_its_split_and_keeps_the_maps(rng):
     # 256 px wide: coarse-to-fine, with a coarse pass small enough to be overlapped with the
     # full-size preparation on two threads (``_coarse_overlapped``)
