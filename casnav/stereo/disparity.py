@@ -135,12 +135,13 @@ def prefilter(gray: np.ndarray, params: DepthParams) -> list[tuple[np.ndarray, f
     raise ValueError(f"unknown prefilter {params.prefilter!r}; use 'none', 'xsobel' or 'xsobel+intensity'")
 
 
-def _halved(gray: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """(H, W) uint8 -> ``size`` = (ceil(W/2), ceil(H/2)): the mean of each 2x2 pixel block (an odd
-    last row or column is replicated first, so every coarse pixel covers exactly 2x2 pixels and
-    OpenCV takes its fast integer-scale area path: the generic one costs 0.2-0.4 ms per image)."""
+def _halved(gray: np.ndarray, size: tuple[int, int], row_scale: int = COARSE_SCALE) -> np.ndarray:
+    """(H, W) uint8 -> ``size`` = (ceil(W/2), ceil(H/row_scale)): the mean of each 2 x row_scale
+    pixel block (odd last rows or columns are replicated first, so every coarse pixel covers exactly
+    such a block and OpenCV takes its fast integer-scale area path: the generic one costs 0.2-0.4 ms
+    per image)."""
     h, w = gray.shape
-    pad_y, pad_x = -h % COARSE_SCALE, -w % COARSE_SCALE
+    pad_y, pad_x = -h % row_scale, -w % COARSE_SCALE
     if pad_y or pad_x:
         gray = cv2.copyMakeBorder(gray, 0, pad_y, 0, pad_x, cv2.BORDER_REPLICATE)
     return cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
@@ -326,6 +327,9 @@ class BTDPMatcher:
             raise ValueError(f"median must be odd (or <= 1 = off), got {params.median}")
         if params.window_radius_px < 0:
             raise ValueError(f"window_radius_px must be >= 0, got {params.window_radius_px}")
+        if params.coarse_row_scale < 1:
+            raise ValueError(f"coarse_row_scale must be >= 1, got {params.coarse_row_scale}")
+        self._row_scale = int(params.coarse_row_scale)
         self.params = params
         self._pool = ThreadPoolExecutor(params.threads) if params.threads > 1 else None
         self._work = []  # per-thread kernel scratch, reused across calls (see K.work_size)
@@ -357,14 +361,17 @@ class BTDPMatcher:
         return self._bounds_from_coarse(self._coarse.compute(lc, rc, parallel)[0], left_gray.shape)
 
     def _coarse_pair(self, left_gray: np.ndarray, right_gray: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The pair at 1/COARSE_SCALE size, (ceil(H/2), ceil(W/2)) uint8; makes the coarse matcher
-        (full range of the halved disparities, no hole filling) on first use."""
+        """The pair at 1/COARSE_SCALE width and 1/coarse_row_scale height, (ceil(H/rs), ceil(W/2))
+        uint8; makes the coarse matcher (full range of the halved disparities, no hole filling; if
+        it is itself coarse-to-fine, its own coarse pass halves the rows as the columns) on first use."""
         h, w = left_gray.shape
-        size = (max(2, -(-w // COARSE_SCALE)), max(2, -(-h // COARSE_SCALE)))
+        rs = self._row_scale
+        size = (max(2, -(-w // COARSE_SCALE)), max(2, -(-h // rs)))
         if self._coarse is None:
             nd = int(self.params.ndisp)
-            self._coarse = BTDPMatcher(replace(self.params, fill=False, ndisp=max(2, -(-nd // COARSE_SCALE) + 1)))
-        return tuple(_halved(img, size) for img in (left_gray, right_gray))
+            self._coarse = BTDPMatcher(replace(self.params, fill=False, ndisp=max(2, -(-nd // COARSE_SCALE) + 1),
+                                               coarse_row_scale=COARSE_SCALE))
+        return tuple(_halved(img, size, rs) for img in (left_gray, right_gray))
 
     def _bounds_from_coarse(self, coarse_px: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         """``coarse_bounds`` from the coarse disparity map (coarse px, NaN = invalid) of an
@@ -372,11 +379,11 @@ class BTDPMatcher:
         p = self.params
         h, w = shape
         nd = int(p.ndisp)
-        dc = coarse_px * np.float32(COARSE_SCALE)  # (each coarse pixel covers 2x2 pixels: ``_halved``)
+        dc = coarse_px * np.float32(COARSE_SCALE)  # (a coarse pixel covers 2 columns, and row_scale rows: ``_halved``)
         n_blocks = -(-h // K.LANES)
         lo = np.zeros(n_blocks, np.int64)
         hi = np.full(n_blocks, nd, np.int64)
-        sy = 1.0 / COARSE_SCALE
+        sy = 1.0 / self._row_scale
         m = int(p.coarse_margin_px)
         q = float(p.coarse_percentile)
         b = np.arange(n_blocks)
@@ -472,7 +479,7 @@ class BTDPMatcher:
         c2f = self._uses_coarse_to_fine(left_gray.shape[1])
         pool = self._pool if parallel else None
         with self._lock:
-            if c2f and pool is not None and -(-h // (COARSE_SCALE * K.LANES)) < OVERLAP_MAX_COARSE_BLOCKS * p.threads:
+            if c2f and pool is not None and -(-h // (self._row_scale * K.LANES)) < OVERLAP_MAX_COARSE_BLOCKS * p.threads:
                 # a small coarse pass splits badly over the threads on its own: a worker prepares
                 # the full-size kernel images, which do not depend on it, then takes its last blocks
                 bounds, inputs = self._coarse_overlapped(left_gray, right_gray, pool)
@@ -543,7 +550,7 @@ class BTDPMatcher:
             cum = _block_work(job.n_blocks, job.n_disp) * lc.shape[1]  # (per pixel column, as the prep)
             if self._overlap_shape != (h, w):  # this thread: coarse prep + blocks [0, k); the
                 prep = FULL_PREP_WORK * h * w  # worker: full prep (4x the coarse one) + [k, n)
-                self._overlap_shape, self._overlap_s = (h, w), [prep / COARSE_SCALE ** 2, prep, 1.0, 1.0]
+                self._overlap_shape, self._overlap_s = (h, w), [prep / (COARSE_SCALE * self._row_scale), prep, 1.0, 1.0]
                 self._overlap_units = True
             pc, pw, uc, uw = self._overlap_s  # (seconds, or estimated work units on a first call)
             k = int(np.argmin(np.maximum(pc + uc * cum, max(pc, pw) + uw * (cum[-1] - cum))))

@@ -61,6 +61,14 @@ class DepthParams:
     coarse_row_margin_px: int = 4  # coarse rows this far above/below a block also count, px
     # narrower images search the full range (the coarse pass itself recurses down to this), px
     coarse_min_width_px: int = 240
+    # the coarse pass averages this many rows (and 2 columns) into one coarse pixel: the bounds are
+    # ranges over bands of rows, so fewer coarse rows give nearly the same bounds at less cost
+    # (nested coarse passes of wide images halve the rows as the columns); >= 1. 4 against 2, one
+    # thread, interleaved: 6-14 % less time on the six Middlebury cases and the two sim sizes;
+    # Middlebury bad-2 lower on five (aloe@640 5.34 -> 5.42 %); sim depth bad-2 3.64 -> 3.63 %
+    # (320x240) and 4.52 -> 4.49 % (640x400) over seeds 101-106; eval F1 within +-0.011 on the six
+    # dev sets (mean -0.002). 8: aloe@320 bad-2 6.30 -> 7.49 %
+    coarse_row_scale: int = 4
     coarse_percentile: float = 1.0  # robust min/max: this percentile of the coarse disparities and 100 - it
     threads: int = 1  # rows are split into this many bands, each run in its own thread (GIL released)
     sigma_disparity_px: float = 0.5  # 1-sigma disparity noise used for sigma_depth_m, px

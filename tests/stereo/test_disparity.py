@@ -287,16 +287,31 @@ def test_one_matcher_called_from_two_threads_gives_the_sequential_maps(rng):
         np.testing.assert_array_equal(got, want)
 
 
-@pytest.mark.parametrize("shape", [(40, 64), (41, 64), (40, 63), (41, 63)])
-def test_coarse_pair_pixels_are_exact_two_by_two_means(rng, shape):
+@pytest.mark.parametrize("row_scale", [2, 4])
+@pytest.mark.parametrize("shape", [(40, 64), (41, 64), (40, 63), (41, 63), (43, 63)])
+def test_coarse_pair_pixels_are_exact_block_means(rng, shape, row_scale):
     from casnav.stereo.disparity import _halved
     img = rng.integers(0, 256, shape, dtype=np.uint8)
     h, w = shape
-    out = _halved(img, (-(-w // 2), -(-h // 2)))
-    padded = np.pad(img.astype(np.float64), ((0, h % 2), (0, w % 2)), mode="edge")
-    ref = padded.reshape(-(-h // 2), 2, -(-w // 2), 2).mean(axis=(1, 3))
+    out = _halved(img, (-(-w // 2), -(-h // row_scale)), row_scale)
+    padded = np.pad(img.astype(np.float64), ((0, -h % row_scale), (0, w % 2)), mode="edge")
+    ref = padded.reshape(-(-h // row_scale), row_scale, -(-w // 2), 2).mean(axis=(1, 3))
     assert out.shape == ref.shape
     assert np.abs(out - ref).max() <= 0.5  # the mean, rounded to uint8
+
+
+def test_coarse_row_scale_sets_the_coarse_rows_and_nested_passes_halve_them(rng):
+    left, right, _, _ = layered_pair(rng, h=64, w=128, d_bg=6, d_fg=20, fg=(50, 90))
+    m = BTDPMatcher(replace(DepthParams(), ndisp=40, coarse_min_width_px=32, coarse_row_scale=4))
+    try:
+        lc, rc = m._coarse_pair(left, right)
+        assert lc.shape == rc.shape == (16, 64)
+        assert m._coarse.params.coarse_row_scale == 2  # the coarse pass's own coarse pass: 2x2
+        assert m._coarse._coarse_pair(lc, rc)[0].shape == (8, 32)
+    finally:
+        m.close()
+    with pytest.raises(ValueError, match="coarse_row_scale"):
+        BTDPMatcher(replace(DepthParams(), coarse_row_scale=0))
 
 
 def test_two_spans_follow_each_threads_measured_speed():
