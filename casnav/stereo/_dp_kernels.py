@@ -471,13 +471,16 @@ def _backtrack(cost, phi, jump, ks, st, estar, endx, pathi):
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last):
+def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last, td, tf, tm):
     """Path solver outputs. Matched pixels take their path disparity (subpixel); an unmatched
     (occluded) pixel takes the smaller of the nearest matches left and right of it on its
     scanline (BT: an occluded pixel belongs to the farther surface). margin = curvature of the
     aggregated cost at the match, c(δ−1) − 2c(δ) + c(δ+1) (0 where it is not defined). Every pixel
     passes the LR check: the path's matches are one-to-one by construction.
-    Scratch fill (W, LANES), last (LANES,) int32; loops run over lanes innermost."""
+    Scratch fill (W, LANES), last (LANES,) int32; td, tm (W, LANES) float32, tf (W, LANES) uint8:
+    the outputs are made lane-innermost, branch-free, then copied row by row into image layout
+    (written straight into the 16 image rows, pixel by pixel, the same outputs took 2-2.7x as
+    long: a tenth of a 640x533 call)."""
     w, n2, nl = cost.shape
     nd = n2 - 2
     for l in range(nl):
@@ -486,32 +489,46 @@ def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last)
         pr = pathi[x]
         fr = fill[x]
         for l in range(nl):
-            if pr[l] > 0:
-                last[l] = pr[l]
-            fr[l] = last[l]
+            i = pr[l]
+            v = i if i > 0 else last[l]
+            last[l] = v
+            fr[l] = v
     for l in range(nl):
         last[l] = 0
+    half = np.float32(0.5)
     for x in range(w - 1, -1, -1):  # and to the right: the smaller disparity
         pr = pathi[x]
         fr = fill[x]
+        cx = cost[x]
+        dr = td[x]
+        fo = tf[x]
+        mr = tm[x]
         for l in range(nl):
             i = pr[l]
-            if i > 0:
-                last[l] = i
-            else:
-                a = fr[l]
-                b = last[l]
-                i = a if b == 0 else (b if a == 0 else min(a, b))
-                fr[l] = max(i, 1)
-        for l in range(nl):
-            i = pr[l]
-            bdl = (i if i > 0 else fr[l]) - 1
-            disp[row0 + l, x] = _subpixel(cost, x, l, d0, bdl, subpixel)
-            flags[row0 + l, x] = (FLAG_ON_PATH | FLAG_LR_OK) if i > 0 else FLAG_LR_OK
-            m = np.float32(0)
-            if 0 < bdl < nd - 1 and d0 + bdl + 1 <= x:
-                m = max(cost[x, bdl, l] - 2 * cost[x, bdl + 1, l] + cost[x, bdl + 2, l], np.float32(0))
-            marg[row0 + l, x] = m
+            a = fr[l]
+            b = last[l]
+            f = max(a if b == 0 else (b if a == 0 else min(a, b)), 1)
+            on = i > 0
+            last[l] = i if on else b
+            bdl = (i if on else f) - 1  # (0 <= bdl < nd: the three costs below exist)
+            cm = cx[bdl, l]
+            c0 = cx[bdl + 1, l]
+            cp = cx[bdl + 2, l]
+            den = cm - 2 * c0 + cp
+            inside = bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x
+            sp = subpixel and inside and den > 0  # (as ``_subpixel``)
+            off = min(max(half * (cm - cp) / (den if sp else np.float32(1)), -half), half)
+            dr[l] = np.float32(d0 + bdl + off) if sp else np.float32(d0 + bdl)
+            fo[l] = (FLAG_ON_PATH | FLAG_LR_OK) if on else FLAG_LR_OK
+            mr[l] = max(den, np.float32(0)) if inside else np.float32(0)
+    for l in range(nl):
+        dd = disp[row0 + l]
+        ff = flags[row0 + l]
+        mm = marg[row0 + l]
+        for x in range(w):
+            dd[x] = td[x, l]
+            ff[x] = tf[x, l]
+            mm[x] = tm[x, l]
 
 
 @njit(nogil=True, cache=True)
@@ -562,6 +579,9 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
     pathi = np.empty((w, nl), np.int32)
     fill = np.empty((w, nl), np.int32)
     last = np.empty(nl, np.int32)
+    td = np.empty((w, nl), np.float32)
+    tf = np.empty((w, nl), np.uint8)
+    tm = np.empty((w, nl), np.float32)
     jb = np.empty((w, nl), np.float32)
     s = np.empty(nl, np.float32)
     b = np.empty(nl, np.float32)
@@ -605,7 +625,7 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
             _forward(cost, jb, ks, st, phi, sa, sb, sc, s, estar, endx)
             if solver == SOLVER_PATH:
                 _backtrack(cost, phi, jb, ks, st, estar, endx, pathi)
-                _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last)
+                _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last, td, tf, tm)
             else:
                 _backward_decide(d0, cost, phi, estar, jb, ks, st, pa, pb, pc, sa, sb, sc, s, mcol, b,
                                  bd, b2, right_val, right_best, win, best_m, margin)
