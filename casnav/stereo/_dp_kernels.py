@@ -222,12 +222,11 @@ def _diag_min(pp, diag_a, diag_b):
     disparity diagonals (left occlusion). pp, diag_a, diag_b: (nd+2, LANES) float32."""
     nd = pp.shape[0] - 2
     nl = pp.shape[1]
-    for d in range(2, nd + 1):
-        a = pp[d - 1]
-        b = diag_a[d - 1]
-        o = diag_b[d]
-        for l in range(nl):
-            o[l] = min(a[l], b[l])
+    a = pp.reshape(-1)[nl:]  # one flat loop over rows 2..nd, its indices the loop's own (a loop
+    b = diag_a.reshape(-1)[nl:]  # per disparity: 4.1 -> 2.8 ns per step; offset indices like
+    o = diag_b.reshape(-1)[2 * nl:]  # a[j - nl] are wrap-checked by numba and do not vectorise)
+    for j in range((nd - 1) * nl):
+        o[j] = min(a[j], b[j])
 
 
 @njit(nogil=True, cache=True, fastmath=True)
