@@ -375,39 +375,43 @@ def _backward_decide(d0, cost, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, pref,
         _decide_column(x, d0, cost, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win, best_m, margin)
 
 
-@njit(nogil=True, cache=True, fastmath=True, inline="always")
-def _subpixel(cost, x, l, d0, bdl, subpixel):
-    """Disparity px of winner index bdl (δ = d0 + bdl) of lane l at column x, refined by a
-    parabola through the aggregated costs of its neighbours when ``subpixel``."""
-    nd = cost.shape[1] - 2
-    v = np.float32(d0 + bdl)
-    if subpixel and bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x:
-        cm = cost[x, bdl, l]
-        c0 = cost[x, bdl + 1, l]
-        cp = cost[x, bdl + 2, l]
-        den = cm - 2 * c0 + cp
-        if den > 0:
-            off = np.float32(0.5) * (cm - cp) / den
-            v = np.float32(d0 + bdl + min(max(off, np.float32(-0.5)), np.float32(0.5)))
-    return v
-
-
 @njit(nogil=True, cache=True, fastmath=True)
-def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp, flags, marg):
+def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp, flags, marg,
+                  td, tf):
     """Marginals solver: on-path flags, LR check and subpixel; writes lanes to rows row0.. of the
-    (Hp, W) outputs."""
+    (Hp, W) outputs. Scratch td (W, LANES) float32, tf (W, LANES) uint8: the values are made
+    lane-innermost, branch-free (as ``_finish_path``), then copied into image layout."""
     w, n2, nl = cost.shape
-    for l in range(nl):
-        for x in range(w):
-            bdl = win[x, l]
-            f = np.uint8(0)
-            if best_m[x, l] == 0:
-                f |= FLAG_ON_PATH
-            if x >= d0 and abs(right_best[x - d0 - bdl, l] - bdl) <= lr_tol:
+    nd = n2 - 2
+    half = np.float32(0.5)
+    for x in range(w):
+        cx = cost[x]
+        wr = win[x]
+        br = best_m[x]
+        dr = td[x]
+        fo = tf[x]
+        for l in range(nl):
+            bdl = wr[l]  # (0 <= bdl < nd: the three costs below exist)
+            f = FLAG_ON_PATH if br[l] == 0 else np.uint8(0)
+            if x >= d0 and abs(right_best[max(x - d0 - bdl, 0), l] - bdl) <= lr_tol:
                 f |= FLAG_LR_OK
-            disp[row0 + l, x] = _subpixel(cost, x, l, d0, bdl, subpixel)
-            flags[row0 + l, x] = f
-            marg[row0 + l, x] = margin[x, l]
+            fo[l] = f
+            cm = cx[bdl, l]
+            c0 = cx[bdl + 1, l]
+            cp = cx[bdl + 2, l]
+            den = cm - 2 * c0 + cp
+            # subpixel: a parabola through the aggregated costs of the winner and its neighbours
+            sp = subpixel and bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x and den > 0
+            off = min(max(half * (cm - cp) / (den if sp else np.float32(1)), -half), half)
+            dr[l] = np.float32(d0 + bdl + off) if sp else np.float32(d0 + bdl)
+    for l in range(nl):
+        dd = disp[row0 + l]
+        ff = flags[row0 + l]
+        mm = marg[row0 + l]
+        for x in range(w):
+            dd[x] = td[x, l]
+            ff[x] = tf[x, l]
+            mm[x] = margin[x, l]
 
 
 @njit(nogil=True, cache=True)
@@ -515,7 +519,7 @@ def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last,
             cp = cx[bdl + 2, l]
             den = cm - 2 * c0 + cp
             inside = bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x
-            sp = subpixel and inside and den > 0  # (as ``_subpixel``)
+            sp = subpixel and inside and den > 0  # (the parabola of ``_finish_block``)
             off = min(max(half * (cm - cp) / (den if sp else np.float32(1)), -half), half)
             dr[l] = np.float32(d0 + bdl + off) if sp else np.float32(d0 + bdl)
             fo[l] = (FLAG_ON_PATH | FLAG_LR_OK) if on else FLAG_LR_OK
@@ -629,5 +633,5 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
                 _backward_decide(d0, cost, phi, estar, jb, ks, st, pa, pb, pc, sa, sb, sc, s, mcol, b,
                                  bd, b2, right_val, right_best, win, best_m, margin)
                 _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp,
-                              flags, marg)
+                              flags, marg, td, tf)
         s0 += nblk
