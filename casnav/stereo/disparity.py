@@ -249,7 +249,10 @@ def _blocks(n_blocks: int, n: int, n_disp=None, unit_s: tuple[float, float] | No
 def group_bounds(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per-block disparity ranges widened to the union over each aligned group of
     SUBBAND_BLOCKS blocks (the kernel computes the costs of a group's blocks together, over one
-    range: with grouped bounds each row's range is exactly its block's)."""
+    range: with grouped bounds each row's range is exactly its block's). (Measured, not kept:
+    costs over the union but each block's DP over its own range, 12-30 % narrower, took 0.97-1.03x
+    the time on one thread, and bad-2 rose on five of the six Middlebury cases, by up to 0.3 %
+    at motorcycle@640: the union is a useful margin.)"""
     g = K.SUBBAND_BLOCKS
     lo, hi = np.array(lo, np.int64), np.array(hi, np.int64)
     if lo.size == 0:
