@@ -65,9 +65,9 @@ class DepthParams:
     # ranges over bands of rows, so fewer coarse rows give nearly the same bounds at less cost
     # (nested coarse passes of wide images halve the rows as the columns); >= 1. 4 against 2, one
     # thread, interleaved: 6-14 % less time on the six Middlebury cases and the two sim sizes;
-    # Middlebury bad-2 lower on five (aloe@640 5.34 -> 5.42 %); sim depth bad-2 3.64 -> 3.63 %
-    # (320x240) and 4.52 -> 4.49 % (640x400) over seeds 101-106; eval F1 within +-0.011 on the six
-    # dev sets (mean -0.002). 8: aloe@320 bad-2 6.30 -> 7.49 %
+    # Middlebury bad-2 lower on four, equal on cones@320, aloe@640 5.34 -> 5.42 %; sim depth bad-2
+    # 3.64 -> 3.63 % (320x240) and 4.52 -> 4.49 % (640x400) over seeds 101-106; eval F1 within
+    # +-0.011 on the six dev sets (mean -0.002). 8: aloe@320 bad-2 6.30 -> 7.49 %
     coarse_row_scale: int = 4
     coarse_percentile: float = 1.0  # robust min/max: this percentile of the coarse disparities and 100 - it
     threads: int = 1  # rows are split into this many bands, each run in its own thread (GIL released)
