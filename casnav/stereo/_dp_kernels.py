@@ -375,35 +375,30 @@ def _backward_decide(d0, cost, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, pref,
         _decide_column(x, d0, cost, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win, best_m, margin)
 
 
-@njit(nogil=True, cache=True, fastmath=True)
-def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp, flags, marg,
-                  td, tf):
-    """Marginals solver: on-path flags, LR check and subpixel; writes lanes to rows row0.. of the
-    (Hp, W) outputs. Scratch td (W, LANES) float32, tf (W, LANES) uint8: the values are made
-    lane-innermost, branch-free (as ``_finish_path``), then copied into image layout."""
-    w, n2, nl = cost.shape
-    nd = n2 - 2
+@njit(nogil=True, cache=True, fastmath=True, inline="always")
+def _parabola(cx, l, bdl, d0, x, subpixel):
+    """(disparity px (float32), curvature c(δ−1) − 2c(δ) + c(δ+1), whether it is defined) of the
+    match index bdl (δ = d0 + bdl, 0 <= bdl < nd) of lane l at column x; cx: the column's
+    aggregated costs (nd + 2, LANES). With ``subpixel`` the disparity is refined by the parabola
+    through the three costs where the curvature is defined and positive. Branch-free."""
+    nd = cx.shape[0] - 2
     half = np.float32(0.5)
-    for x in range(w):
-        cx = cost[x]
-        wr = win[x]
-        br = best_m[x]
-        dr = td[x]
-        fo = tf[x]
-        for l in range(nl):
-            bdl = wr[l]  # (0 <= bdl < nd: the three costs below exist)
-            f = FLAG_ON_PATH if br[l] == 0 else np.uint8(0)
-            if x >= d0 and abs(right_best[max(x - d0 - bdl, 0), l] - bdl) <= lr_tol:
-                f |= FLAG_LR_OK
-            fo[l] = f
-            cm = cx[bdl, l]
-            c0 = cx[bdl + 1, l]
-            cp = cx[bdl + 2, l]
-            den = cm - 2 * c0 + cp
-            # subpixel: a parabola through the aggregated costs of the winner and its neighbours
-            sp = subpixel and bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x and den > 0
-            off = min(max(half * (cm - cp) / (den if sp else np.float32(1)), -half), half)
-            dr[l] = np.float32(d0 + bdl + off) if sp else np.float32(d0 + bdl)
+    cm = cx[bdl, l]
+    c0 = cx[bdl + 1, l]
+    cp = cx[bdl + 2, l]
+    den = cm - 2 * c0 + cp
+    inside = bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x
+    sp = subpixel and inside and den > 0
+    off = min(max(half * (cm - cp) / (den if sp else np.float32(1)), -half), half)
+    return (np.float32(d0 + bdl + off) if sp else np.float32(d0 + bdl)), den, inside
+
+
+@njit(nogil=True, cache=True)
+def _lanes_to_rows(td, tf, tm, row0, disp, flags, marg):
+    """Copy lane-innermost (W, LANES) outputs into rows row0 .. row0 + LANES − 1 of the (Hp, W)
+    image-layout outputs (the finishing steps compute per column over the lanes: written
+    straight into 16 image rows pixel by pixel, the same outputs took 2–2.7× as long)."""
+    w, nl = td.shape
     for l in range(nl):
         dd = disp[row0 + l]
         ff = flags[row0 + l]
@@ -411,7 +406,30 @@ def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, r
         for x in range(w):
             dd[x] = td[x, l]
             ff[x] = tf[x, l]
-            mm[x] = margin[x, l]
+            mm[x] = tm[x, l]
+
+
+@njit(nogil=True, cache=True, fastmath=True)
+def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp, flags, marg,
+                  td, tf):
+    """Marginals solver: on-path flags, LR check and subpixel; writes lanes to rows row0.. of the
+    (Hp, W) outputs. Scratch td (W, LANES) float32, tf (W, LANES) uint8: the values are made
+    lane-innermost, then copied into image layout (``_lanes_to_rows``)."""
+    w, n2, nl = cost.shape
+    for x in range(w):
+        cx = cost[x]
+        wr = win[x]
+        br = best_m[x]
+        dr = td[x]
+        fo = tf[x]
+        for l in range(nl):
+            bdl = wr[l]  # (0 <= bdl < nd: the three costs of the parabola exist)
+            f = FLAG_ON_PATH if br[l] == 0 else np.uint8(0)
+            if x >= d0 and abs(right_best[max(x - d0 - bdl, 0), l] - bdl) <= lr_tol:
+                f |= FLAG_LR_OK
+            fo[l] = f
+            dr[l] = _parabola(cx, l, bdl, d0, x, subpixel)[0]
+    _lanes_to_rows(td, tf, margin, row0, disp, flags, marg)
 
 
 @njit(nogil=True, cache=True)
@@ -481,11 +499,9 @@ def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last,
     aggregated cost at the match, c(δ−1) − 2c(δ) + c(δ+1) (0 where it is not defined). Every pixel
     passes the LR check: the path's matches are one-to-one by construction.
     Scratch fill (W, LANES), last (LANES,) int32; td, tm (W, LANES) float32, tf (W, LANES) uint8:
-    the outputs are made lane-innermost, branch-free, then copied row by row into image layout
-    (written straight into the 16 image rows, pixel by pixel, the same outputs took 2-2.7x as
-    long: a tenth of a 640x533 call)."""
+    the outputs are made lane-innermost, branch-free, then copied into image layout
+    (``_lanes_to_rows``)."""
     w, n2, nl = cost.shape
-    nd = n2 - 2
     for l in range(nl):
         last[l] = 0
     for x in range(w):  # nearest match to the left (or the pixel's own)
@@ -498,7 +514,6 @@ def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last,
             fr[l] = v
     for l in range(nl):
         last[l] = 0
-    half = np.float32(0.5)
     for x in range(w - 1, -1, -1):  # and to the right: the smaller disparity
         pr = pathi[x]
         fr = fill[x]
@@ -513,25 +528,12 @@ def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last,
             f = max(a if b == 0 else (b if a == 0 else min(a, b)), 1)
             on = i > 0
             last[l] = i if on else b
-            bdl = (i if on else f) - 1  # (0 <= bdl < nd: the three costs below exist)
-            cm = cx[bdl, l]
-            c0 = cx[bdl + 1, l]
-            cp = cx[bdl + 2, l]
-            den = cm - 2 * c0 + cp
-            inside = bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x
-            sp = subpixel and inside and den > 0  # (the parabola of ``_finish_block``)
-            off = min(max(half * (cm - cp) / (den if sp else np.float32(1)), -half), half)
-            dr[l] = np.float32(d0 + bdl + off) if sp else np.float32(d0 + bdl)
+            bdl = (i if on else f) - 1  # (0 <= bdl < nd: the three costs of the parabola exist)
+            v, den, inside = _parabola(cx, l, bdl, d0, x, subpixel)
+            dr[l] = v
             fo[l] = (FLAG_ON_PATH | FLAG_LR_OK) if on else FLAG_LR_OK
             mr[l] = max(den, np.float32(0)) if inside else np.float32(0)
-    for l in range(nl):
-        dd = disp[row0 + l]
-        ff = flags[row0 + l]
-        mm = marg[row0 + l]
-        for x in range(w):
-            dd[x] = td[x, l]
-            ff[x] = tf[x, l]
-            mm[x] = tm[x, l]
+    _lanes_to_rows(td, tf, tm, row0, disp, flags, marg)
 
 
 @njit(nogil=True, cache=True)
