@@ -28,7 +28,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-LANES = 16  # scanlines per block (innermost axis: one AVX-512 float32 vector)
+LANES = 16  # scanlines per block (innermost axis: one AVX-512 float32 vector; LLVM's tuning for
+# this CPU kind prefers 256-bit vectors, and forcing 512-bit ones measured the same speed)
 # (measured, not kept: 32 lanes with SUBBAND_BLOCKS = 2, the same 64-row cost groups and the
 # same maps, ran 1-2 % faster on the six Middlebury cases and 0-2 % slower on the sim frames,
 # interleaved in one process; the 6 % seen first came from 32-row coarse percentiles, narrower
@@ -380,7 +381,7 @@ def _parabola(cx, l, bdl, d0, x, subpixel):
     """(disparity px (float32), curvature c(δ−1) − 2c(δ) + c(δ+1), whether it is defined) of the
     match index bdl (δ = d0 + bdl, 0 <= bdl < nd) of lane l at column x; cx: the column's
     aggregated costs (nd + 2, LANES). With ``subpixel`` the disparity is refined by the parabola
-    through the three costs where the curvature is defined and positive. Branch-free."""
+    through the three costs where the curvature is defined and positive."""
     nd = cx.shape[0] - 2
     half = np.float32(0.5)
     cm = cx[bdl, l]
