@@ -135,7 +135,7 @@ def prefilter(gray: np.ndarray, params: DepthParams) -> list[tuple[np.ndarray, f
     raise ValueError(f"unknown prefilter {params.prefilter!r}; use 'none', 'xsobel' or 'xsobel+intensity'")
 
 
-def _halved(gray: np.ndarray, size: tuple[int, int], row_scale: int = COARSE_SCALE) -> np.ndarray:
+def _block_means(gray: np.ndarray, size: tuple[int, int], row_scale: int = COARSE_SCALE) -> np.ndarray:
     """(H, W) uint8 -> ``size`` = (ceil(W/2), ceil(H/row_scale)): the mean of each 2 x row_scale
     pixel block (odd last rows or columns are replicated first, so every coarse pixel covers exactly
     such a block and OpenCV takes its fast integer-scale area path: the generic one costs 0.2-0.4 ms
@@ -374,7 +374,7 @@ class BTDPMatcher:
             nd = int(self.params.ndisp)
             self._coarse = BTDPMatcher(replace(self.params, fill=False, ndisp=max(2, -(-nd // COARSE_SCALE) + 1),
                                                coarse_row_scale=COARSE_SCALE))
-        return tuple(_halved(img, size, rs) for img in (left_gray, right_gray))
+        return tuple(_block_means(img, size, rs) for img in (left_gray, right_gray))
 
     def _bounds_from_coarse(self, coarse_px: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         """``coarse_bounds`` from the coarse disparity map (coarse px, NaN = invalid) of an
@@ -382,7 +382,7 @@ class BTDPMatcher:
         p = self.params
         h, w = shape
         nd = int(p.ndisp)
-        dc = coarse_px * np.float32(COARSE_SCALE)  # (a coarse pixel covers 2 columns, and row_scale rows: ``_halved``)
+        dc = coarse_px * np.float32(COARSE_SCALE)  # (a coarse pixel covers 2 columns, and row_scale rows: ``_block_means``)
         n_blocks = -(-h // K.LANES)
         lo = np.zeros(n_blocks, np.int64)
         hi = np.full(n_blocks, nd, np.int64)

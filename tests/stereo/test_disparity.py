@@ -290,10 +290,10 @@ def test_one_matcher_called_from_two_threads_gives_the_sequential_maps(rng):
 @pytest.mark.parametrize("row_scale", [2, 4])
 @pytest.mark.parametrize("shape", [(40, 64), (41, 64), (40, 63), (41, 63), (43, 63)])
 def test_coarse_pair_pixels_are_exact_block_means(rng, shape, row_scale):
-    from casnav.stereo.disparity import _halved
+    from casnav.stereo.disparity import _block_means
     img = rng.integers(0, 256, shape, dtype=np.uint8)
     h, w = shape
-    out = _halved(img, (-(-w // 2), -(-h // row_scale)), row_scale)
+    out = _block_means(img, (-(-w // 2), -(-h // row_scale)), row_scale)
     padded = np.pad(img.astype(np.float64), ((0, -h % row_scale), (0, w % 2)), mode="edge")
     ref = padded.reshape(-(-h // row_scale), row_scale, -(-w // 2), 2).mean(axis=(1, 3))
     assert out.shape == ref.shape
