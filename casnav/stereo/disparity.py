@@ -382,7 +382,8 @@ class BTDPMatcher:
         p = self.params
         h, w = shape
         nd = int(p.ndisp)
-        dc = coarse_px * np.float32(COARSE_SCALE)  # (a coarse pixel covers 2 columns, and row_scale rows: ``_block_means``)
+        # (a coarse pixel covers 2 columns and row_scale rows: ``_block_means``)
+        dc = coarse_px * np.float32(COARSE_SCALE)
         n_blocks = -(-h // K.LANES)
         lo = np.zeros(n_blocks, np.int64)
         hi = np.full(n_blocks, nd, np.int64)
