@@ -189,6 +189,9 @@ class ObjectParams:
 
     def __post_init__(self) -> None:
         checks = (
+            (self.min_points >= 1, "min_points must be >= 1"),
+            (self.max_objects >= 1, "max_objects must be >= 1"),
+            (self.min_hits >= 1, "min_hits must be >= 1"),
             (self.ground_grid_px >= 1, "ground_grid_px must be >= 1"),
             (self.ground_score_samples >= 1, "ground_score_samples must be >= 1"),
             (self.ground_ransac_iterations >= 1, "ground_ransac_iterations must be >= 1"),

@@ -322,16 +322,7 @@ class BTDPMatcher:
     """Birchfield–Tomasi scanline DP on aggregated BT dissimilarity; reusable (keeps its threads)."""
 
     def __init__(self, params: DepthParams = DepthParams()):
-        if params.ndisp < 2:
-            raise ValueError(f"ndisp must be >= 2, got {params.ndisp}")
-        if params.dp_solver not in SOLVERS:
-            raise ValueError(f"unknown dp_solver {params.dp_solver!r}; use one of {', '.join(SOLVERS)}")
-        if params.median > 1 and params.median % 2 == 0:
-            raise ValueError(f"median must be odd (or <= 1 = off), got {params.median}")
-        if params.window_radius_px < 0:
-            raise ValueError(f"window_radius_px must be >= 0, got {params.window_radius_px}")
-        if params.coarse_row_scale < 1:
-            raise ValueError(f"coarse_row_scale must be >= 1, got {params.coarse_row_scale}")
+        # (the parameters' own check, DepthParams.__post_init__, refused bad values already)
         self._row_scale = int(params.coarse_row_scale)
         self.params = params
         self._pool = ThreadPoolExecutor(params.threads) if params.threads > 1 else None

@@ -4,6 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# the names the depth stage accepts (the implementations' own tables must match: a test checks)
+DEPTH_METHODS = ("bt-dp", "sgbm", "device")
+DP_SOLVERS = ("path", "marginals")
+PREFILTERS = ("none", "xsobel", "xsobel+intensity")
+SGBM_MODE_NAMES = ("sgbm", "3way", "hh")
+
 
 @dataclass(frozen=True)
 class DepthParams:
@@ -81,3 +87,42 @@ class DepthParams:
     sgbm_disp12_max_diff_px: int = 1  # disp12MaxDiff (its LR check), px
     sgbm_speckle_window_px: int = 100  # speckleWindowSize, px (0 = off)
     sgbm_speckle_range_px: int = 2  # speckleRange (OpenCV multiplies by 16 internally), px
+
+    def __post_init__(self) -> None:
+        """Refuse values no stage can work with (a TOML file's mistakes are reported by the config
+        loader with the file and section; in code, at construction or ``replace``)."""
+        checks = (
+            (self.method in DEPTH_METHODS,
+             f"unknown depth method {self.method!r}; use one of {', '.join(DEPTH_METHODS)}"),
+            (self.ndisp >= 2, f"ndisp must be >= 2, got {self.ndisp}"),
+            (self.min_depth_m >= 0, f"min_depth_m must be >= 0 (0 = ndisp as given), got {self.min_depth_m}"),
+            (self.prefilter in PREFILTERS, f"unknown prefilter {self.prefilter!r}; use one of {', '.join(PREFILTERS)}"),
+            (self.prefilter_cap >= 1, f"prefilter_cap must be >= 1, got {self.prefilter_cap}"),
+            (self.intensity_weight >= 0, f"intensity_weight must be >= 0, got {self.intensity_weight}"),
+            (self.window_radius_px >= 0, f"window_radius_px must be >= 0, got {self.window_radius_px}"),
+            (self.kappa_occ >= 0, f"kappa_occ must be >= 0, got {self.kappa_occ}"),
+            (self.kappa_r >= 0, f"kappa_r must be >= 0, got {self.kappa_r}"),
+            (self.edge_reach_px >= 0, f"edge_reach_px must be >= 0, got {self.edge_reach_px}"),
+            (self.untextured_jump_factor > 0, f"untextured_jump_factor must be > 0, got {self.untextured_jump_factor}"),
+            (self.dp_solver in DP_SOLVERS, f"unknown dp_solver {self.dp_solver!r}; use one of {', '.join(DP_SOLVERS)}"),
+            (self.median <= 1 or self.median % 2 == 1, f"median must be odd (or <= 1 = off), got {self.median}"),
+            (self.lr_tol_px >= 0, f"lr_tol_px must be >= 0, got {self.lr_tol_px}"),
+            (self.segment_k > 0, f"segment_k must be > 0, got {self.segment_k}"),
+            (self.segment_min_size_px >= 1, f"segment_min_size_px must be >= 1, got {self.segment_min_size_px}"),
+            (self.confidence_margin > 0, f"confidence_margin must be > 0, got {self.confidence_margin}"),
+            (self.coarse_margin_px >= 0, f"coarse_margin_px must be >= 0, got {self.coarse_margin_px}"),
+            (self.coarse_row_margin_px >= 0, f"coarse_row_margin_px must be >= 0, got {self.coarse_row_margin_px}"),
+            (self.coarse_row_scale >= 1, f"coarse_row_scale must be >= 1, got {self.coarse_row_scale}"),
+            (0 <= self.coarse_percentile < 50, f"coarse_percentile must be in [0, 50), got {self.coarse_percentile}"),
+            (self.threads >= 1, f"threads must be >= 1, got {self.threads}"),
+            (self.sigma_disparity_px > 0, f"sigma_disparity_px must be > 0, got {self.sigma_disparity_px}"),
+            (self.sgbm_mode in SGBM_MODE_NAMES,
+             f"unknown sgbm_mode {self.sgbm_mode!r}; use one of {', '.join(SGBM_MODE_NAMES)}"),
+            (self.sgbm_block_px >= 1 and self.sgbm_block_px % 2 == 1,
+             f"sgbm_block_px must be odd and >= 1, got {self.sgbm_block_px}"),
+            (0 <= self.sgbm_p1_per_px < self.sgbm_p2_per_px,
+             f"SGBM needs 0 <= sgbm_p1_per_px < sgbm_p2_per_px, got {self.sgbm_p1_per_px} and {self.sgbm_p2_per_px}"),
+        )
+        for ok, msg in checks:
+            if not ok:
+                raise ValueError(f"DepthParams: {msg}")

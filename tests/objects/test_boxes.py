@@ -1,4 +1,7 @@
+from dataclasses import replace
+
 import numpy as np
+import pytest
 
 from casnav.objects.boxes import find_objects, mode_depth, prior_size_px, ransac_box
 from casnav.objects.params import ObjectParams
@@ -121,7 +124,11 @@ def test_two_strong_points_make_an_object_two_weak_do_not(rng):
 
 
 def test_a_negative_pair_residual_is_refused():
-    import pytest
-
     with pytest.raises(ValueError, match="pair_min_residual_sigma"):
         ObjectParams(pair_min_residual_sigma=-1.0)
+
+
+@pytest.mark.parametrize("field", ["min_points", "max_objects", "min_hits"])
+def test_counts_below_one_are_refused(field):
+    with pytest.raises(ValueError, match=field):
+        replace(ObjectParams(), **{field: 0})
