@@ -154,3 +154,19 @@ class MotionParams:
             raise ValueError(f"MotionParams.either_side_max_window_mrad must be >= 0, got {self.either_side_max_window_mrad}")
         if not 0.0 < self.min_prob < self.prior_moving < self.max_prob < 1.0:
             raise ValueError("MotionParams needs 0 < min_prob < prior_moving < max_prob < 1")
+        ranges = (  # (value, lowest allowed, strictly above it) for counts, sizes and sigmas
+            ("max_tracks", 0, False), ("corner_block_px", 1, False), ("lk_window_px", 3, False),
+            ("lk_levels", 0, False), ("lk_max_iterations", 1, False), ("lk_epsilon_px", 0.0, True),
+            ("fb_max_error_px", 0.0, True), ("border_px", 0.0, False), ("replenish_every_frames", 1, False),
+            ("corner_min_distance_px", 0.0, False), ("focus_min_distance_px", 0.0, False),
+            ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),
+            ("edge_radius_px", 0, False), ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
+            ("sigma_track_px", 0.0, True), ("max_anisotropy", 1.0, False), ("homography_sigma_px", 0.0, False),
+            ("max_samples", 1, False), ("min_samples", 1, False), ("em_iterations", 1, False),
+            ("min_points", 4, False), ("refine_iterations", 0, False), ("min_depth_m", 0.0, True),
+            ("moving_sigma_ratio", 1.0, True), ("max_frame_evidence", 0.0, True), ("min_track_frames", 1, False),
+        )
+        for name, low, strict in ranges:
+            v = getattr(self, name)
+            if not (v > low if strict else v >= low):
+                raise ValueError(f"MotionParams.{name} must be {'>' if strict else '>='} {low}, got {v}")

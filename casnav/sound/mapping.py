@@ -53,13 +53,7 @@ class SoundMapper:
     """
 
     def __init__(self, rig: Rig, params: SoundParams = SoundParams()):
-        if params.hazard_off_depth_m < params.hazard_on_depth_m:
-            raise ValueError("SoundParams: hazard_off_depth_m must be >= hazard_on_depth_m")
-        if params.urgent_off_ttc_s < params.urgent_on_ttc_s:
-            raise ValueError("SoundParams: urgent_off_ttc_s must be >= urgent_on_ttc_s")
-        if params.far_depth_m <= params.near_depth_m:
-            raise ValueError("SoundParams: far_depth_m must be > near_depth_m")
-        self.params = params
+        self.params = params  # (SoundParams checks its hysteresis and range pairs itself)
         self.f_px, self.cx, self.cy = rig.f_px, rig.cx, rig.cy
         self._state: dict[int, _CueState] = {}
 

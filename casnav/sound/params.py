@@ -66,3 +66,24 @@ class SoundParams:
     # ------------------------------------------------------------------ live output
     latency: str = "low"  # PortAudio suggested latency: "low", "high" or seconds as a string
     device: str = ""  # output device name or index ("" = system default)
+
+    def __post_init__(self) -> None:
+        """Refuse values the sound stage cannot use (a TOML file's mistakes are then reported by
+        the config loader with the file and section)."""
+        checks = (
+            (self.sample_rate_hz > 0, f"sample_rate_hz must be > 0, got {self.sample_rate_hz}"),
+            (self.blocksize_frames >= 1, f"blocksize_frames must be >= 1, got {self.blocksize_frames}"),
+            (self.master_gain >= 0, f"master_gain must be >= 0, got {self.master_gain}"),
+            (self.max_sources >= 1, f"max_sources must be >= 1, got {self.max_sources}"),
+            (self.n_voices >= 1, f"n_voices must be >= 1, got {self.n_voices}"),
+            (self.hazard_off_depth_m >= self.hazard_on_depth_m, "hazard_off_depth_m must be >= hazard_on_depth_m"),
+            (self.urgent_off_ttc_s >= self.urgent_on_ttc_s, "urgent_off_ttc_s must be >= urgent_on_ttc_s"),
+            (self.far_depth_m > self.near_depth_m, "far_depth_m must be > near_depth_m"),
+            (self.pulse_s > 0 and self.urgent_pulse_s > 0, "pulse_s and urgent_pulse_s must be > 0"),
+            (self.ramp_s > 0, f"ramp_s must be > 0, got {self.ramp_s}"),
+            (self.head_radius_m > 0 and self.speed_of_sound_mps > 0,
+             "head_radius_m and speed_of_sound_mps must be > 0"),
+        )
+        for ok, msg in checks:
+            if not ok:
+                raise ValueError(f"SoundParams: {msg}")

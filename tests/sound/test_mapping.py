@@ -117,3 +117,13 @@ def test_receding_quieter_or_silent():
 def test_bad_params_rejected():
     with pytest.raises(ValueError, match="hazard_off_depth_m"):
         SoundMapper(RIG, SoundParams(hazard_on_depth_m=5.0, hazard_off_depth_m=4.0))
+
+
+@pytest.mark.parametrize("changes,words", [
+    ({"sample_rate_hz": 0}, "sample_rate_hz"), ({"blocksize_frames": 0}, "blocksize_frames"),
+    ({"max_sources": 0}, "max_sources"), ({"n_voices": 0}, "n_voices"), ({"ramp_s": 0.0}, "ramp_s"),
+    ({"urgent_on_ttc_s": 5.0}, "urgent_off_ttc_s"), ({"near_depth_m": 9.0}, "far_depth_m"),
+])
+def test_sound_params_refuse_unusable_values(changes, words):
+    with pytest.raises(ValueError, match=words):
+        SoundParams(**changes)
