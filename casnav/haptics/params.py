@@ -17,3 +17,19 @@ class HapticsParams:
     device_timeout_ms: int = 1500  # the device stops its motors after this long without a frame, ms
     reconnect_s: float = 1.0  # a missing port is re-tried this often, s
     write_timeout_s: float = 0.05  # a write that takes longer means the device is stuck, s
+
+    def __post_init__(self) -> None:
+        """Refuse values the belt protocol cannot carry (reported with the TOML file and section)."""
+        checks = (
+            (self.baudrate > 0, f"baudrate must be > 0, got {self.baudrate}"),
+            (self.n_motors >= 1, f"n_motors must be >= 1, got {self.n_motors}"),
+            (0 < self.span_deg <= 360, f"span_deg must be in (0, 360], got {self.span_deg}"),
+            (0 <= self.min_intensity <= 255 and 0 <= self.urgent_min_intensity <= 255,
+             "min_intensity and urgent_min_intensity must be in 0..255"),
+            (self.heartbeat_s > 0, f"heartbeat_s must be > 0, got {self.heartbeat_s}"),
+            (self.device_timeout_ms > 0, f"device_timeout_ms must be > 0, got {self.device_timeout_ms}"),
+            (self.reconnect_s > 0 and self.write_timeout_s > 0, "reconnect_s and write_timeout_s must be > 0"),
+        )
+        for ok, msg in checks:
+            if not ok:
+                raise ValueError(f"HapticsParams: {msg}")

@@ -25,3 +25,28 @@ class LiveParams:
     latency_window: int = 10000        # latency samples kept for the percentiles
     min_free_mb: float = 200.0         # the recorder stops cleanly below this much free disk
     preview_fps: float = 10.0          # frame rate of the annotated preview video (0 = every result)
+
+    def __post_init__(self) -> None:
+        """Refuse values the live loop cannot use when the configuration is read, not when the
+        live loop starts its threads (``LatestQueue`` refuses a size below 1 too); a TOML file's
+        mistakes are reported with the file and section."""
+        checks = (
+            (min(self.capture_queue_size, self.stage_queue_size, self.output_queue_size,
+                 self.record_queue_size) >= 1, "queue sizes must be >= 1"),
+            (self.frame_timeout_s > 0, f"frame_timeout_s must be > 0, got {self.frame_timeout_s}"),
+            (self.reconnect_interval_s >= 0, f"reconnect_interval_s must be >= 0, got {self.reconnect_interval_s}"),
+            (self.reconnect_max_attempts >= 0,
+             f"reconnect_max_attempts must be >= 0 (0 = never give up), got {self.reconnect_max_attempts}"),
+            (self.overload_window_frames >= 1,
+             f"overload_window_frames must be >= 1, got {self.overload_window_frames}"),
+            (0 <= self.recover_drop_ratio < self.overload_drop_ratio <= 1,
+             "LiveParams needs 0 <= recover_drop_ratio < overload_drop_ratio <= 1"),
+            (self.shutdown_timeout_s > 0, f"shutdown_timeout_s must be > 0, got {self.shutdown_timeout_s}"),
+            (self.poll_interval_s > 0, f"poll_interval_s must be > 0, got {self.poll_interval_s}"),
+            (self.latency_window >= 1, f"latency_window must be >= 1, got {self.latency_window}"),
+            (self.min_free_mb >= 0, f"min_free_mb must be >= 0, got {self.min_free_mb}"),
+            (self.preview_fps >= 0, f"preview_fps must be >= 0 (0 = every result), got {self.preview_fps}"),
+        )
+        for ok, msg in checks:
+            if not ok:
+                raise ValueError(f"LiveParams: {msg}")
