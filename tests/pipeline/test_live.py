@@ -503,7 +503,10 @@ def test_haptics_receive_cues_and_status_and_a_lost_port_does_not_stop_the_app()
     msgs = [decode(line) for line in bytes(received).splitlines() if line.strip().startswith(b"$")]
     assert any(isinstance(m, MotorFrame) and max(m.intensities, default=0) > 0 for m in msgs)
     assert any(isinstance(m, StatusMessage) for m in msgs)
-    assert stats.frames_out == 59 and stats.error is None  # kept running after the port vanished
+    # kept running after the port vanished (a few frames in): every frame processed, or (on a loaded
+    # host, as in the other live tests) dropped by the newest-frame queue
+    assert stats.frames_out + stats.dropped == 59 and stats.frames_out >= 50 and stats.error is None, \
+        stats.to_json()
 
 
 def test_casnav_bench_live_prints_the_json_summary_last(sim_clip, replayed, capsys):
