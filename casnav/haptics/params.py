@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from casnav.params_check import require
+
 
 @dataclass(frozen=True)
 class HapticsParams:
@@ -30,6 +32,4 @@ class HapticsParams:
             (self.device_timeout_ms > 0, f"device_timeout_ms must be > 0, got {self.device_timeout_ms}"),
             (self.reconnect_s > 0 and self.write_timeout_s > 0, "reconnect_s and write_timeout_s must be > 0"),
         )
-        for ok, msg in checks:
-            if not ok:
-                raise ValueError(f"HapticsParams: {msg}")
+        require("HapticsParams", checks)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from casnav.params_check import require
+
 
 @dataclass(frozen=True)
 class ObjectParams:
@@ -202,6 +204,4 @@ class ObjectParams:
             (0 <= self.ground_max_tilt_deg < 90, "ground_max_tilt_deg must be in [0, 90)"),
             (self.pair_min_residual_sigma >= 0, "pair_min_residual_sigma must be >= 0 (0 = off)"),
         )
-        for ok, msg in checks:
-            if not ok:
-                raise ValueError(f"ObjectParams: {msg}")
+        require("ObjectParams", checks)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from casnav.params_check import require
+
 
 @dataclass(frozen=True)
 class LiveParams:
@@ -47,6 +49,4 @@ class LiveParams:
             (self.min_free_mb >= 0, f"min_free_mb must be >= 0, got {self.min_free_mb}"),
             (self.preview_fps >= 0, f"preview_fps must be >= 0 (0 = every result), got {self.preview_fps}"),
         )
-        for ok, msg in checks:
-            if not ok:
-                raise ValueError(f"LiveParams: {msg}")
+        require("LiveParams", checks)

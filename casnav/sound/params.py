@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from casnav.params_check import require
+
 
 @dataclass(frozen=True)
 class SoundParams:
@@ -84,6 +86,4 @@ class SoundParams:
             (self.head_radius_m > 0 and self.speed_of_sound_mps > 0,
              "head_radius_m and speed_of_sound_mps must be > 0"),
         )
-        for ok, msg in checks:
-            if not ok:
-                raise ValueError(f"SoundParams: {msg}")
+        require("SoundParams", checks)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from casnav.params_check import require
+
 # the names the depth stage accepts (the implementations' own tables must match: a test checks)
 DEPTH_METHODS = ("bt-dp", "sgbm", "device")
 DP_SOLVERS = ("path", "marginals")
@@ -123,6 +125,4 @@ class DepthParams:
             (0 <= self.sgbm_p1_per_px < self.sgbm_p2_per_px,
              f"SGBM needs 0 <= sgbm_p1_per_px < sgbm_p2_per_px, got {self.sgbm_p1_per_px} and {self.sgbm_p2_per_px}"),
         )
-        for ok, msg in checks:
-            if not ok:
-                raise ValueError(f"DepthParams: {msg}")
+        require("DepthParams", checks)
