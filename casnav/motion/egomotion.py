@@ -139,6 +139,28 @@ def fit_stereo_motion(obs0: np.ndarray, obs1: np.ndarray, sd0: np.ndarray, sd1: 
     return MlesacResult((R, t), float(g), float(nll), r2, log_in, log_out, post, post > 0.5, 3, int(used))
 
 
+def refine_stereo_motion(R: np.ndarray, t: np.ndarray, obs0: np.ndarray, obs1: np.ndarray, sd0: np.ndarray,
+                         sd1: np.ndarray, geom: StereoGeometry, sigma_px: float, em_iterations: int = 8,
+                         refine_iterations: int = 5, min_depth_m: float = 0.3, cov0: np.ndarray | None = None,
+                         cov1: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The camera motion X1 = R X0 + t refined from a close initial guess (R, t) by the same
+    EM-weighted Gauss–Newton as the last step of ``fit_stereo_motion``, without sampling: for
+    a pair of frames whose motion is already known approximately (chained through others).
+    Arguments as for ``fit_stereo_motion``. Returns (R, t) or None with fewer than 3 points."""
+    obs0, obs1 = _obs(obs0, "obs0"), _obs(obs1, "obs1")
+    n = obs0.shape[0]
+    if n < 3:
+        return None
+    cov0, cov1 = _covs(n, sigma_px, cov0, cov1)
+    log_out = outlier_log_density(geom, np.full(n, 3), min_depth_m)
+    R, t, _, _, _, _ = K.refine_rigid(np.ascontiguousarray(R, np.float64), np.ascontiguousarray(t, np.float64),
+                                      obs0, obs1, np.ascontiguousarray(sd0, np.float64),
+                                      np.ascontiguousarray(sd1, np.float64), cov0, cov1, geom.f_px, geom.cx,
+                                      geom.cy, geom.fB, log_out, int(em_iterations), int(refine_iterations),
+                                      _GN_STEP, _MIN_NLL_IMPROVEMENT)
+    return R, t
+
+
 def compose(T_ab: np.ndarray, T_bc: np.ndarray) -> np.ndarray:
     """(4, 4) transform a→c from a→b and b→c (X_c = T_bc T_ab X_a)."""
     return T_bc @ T_ab

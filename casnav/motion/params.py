@@ -126,6 +126,8 @@ class MotionParams:
     em_iterations: int = 8             # EM iterations for the mixing parameter γ of each hypothesis
     min_points: int = 12               # fewest correspondences for a fit; fewer = no model this frame
     refine_iterations: int = 5         # Gauss–Newton / DLT refinement passes on the inliers
+    refine_references: bool = True     # also fit the motion from each younger window frame to now (from the chained
+                                       # poses), for the tracks judged from there and the frame-to-frame ego-motion
     min_depth_m: float = 0.3           # nearest plausible depth; sets the outliers' uniform disparity range
 
     # ---------------------------------------------------------------- temporal evidence (per-track log-odds)

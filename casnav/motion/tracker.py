@@ -16,7 +16,10 @@ the camera motion for ground-relative velocities; in homography mode it does not
 Poses are chained: each frame's camera pose (and, for the homography, a reference-to-frame
 homography) is the fitted transform from the oldest usable window frame composed with that
 frame's pose, so tracks younger than the window are judged over their own span and every
-window frame can be expressed in the current camera frame (``track_history``).
+window frame can be expressed in the current camera frame (``track_history``). Two frames'
+poses come from different chains of fits, so the motion between a younger window frame and
+now is refitted directly (``refine_references``, ``cur_from``), from the chained motion, to the
+tracks seen in both; the frame-to-frame ego-motion handed to the objects stage is one of these.
 
 Points on depth edges (``MotionParams.edge_*``): a KLT corner whose window straddles an occluding
 contour is no world point (T-junctions slide as the camera moves). It is left out of the
@@ -41,7 +44,7 @@ import numpy as np
 from casnav.errors import CasnavError
 from casnav.motion import _mlesac_kernels as K
 from casnav.motion import _klt_kernels as KK
-from casnav.motion.egomotion import StereoGeometry, fit_stereo_motion, invert, to_matrix
+from casnav.motion.egomotion import StereoGeometry, fit_stereo_motion, invert, refine_stereo_motion, to_matrix
 from casnav.motion.evidence import TrackEvidence
 from casnav.motion.klt import KLTTracker, on_depth_edge, sample_disparity
 from casnav.motion.mlesac import fit_homography
@@ -129,6 +132,8 @@ class MotionTracker:
         self.rng = np.random.default_rng(self.seed)
         self._prior: tuple[np.ndarray, np.ndarray] | None = None
         self.last_fit = None  # MlesacResult of the last background fit (for inspection)
+        self._cur_from = np.full((self.params.window_frames, 4, 4), np.nan)  # see cur_from
+        self._fit_column = None
 
     @property
     def window(self):
@@ -212,6 +217,9 @@ class MotionTracker:
         win = self.window
         p = self.params
         W = win.W
+        self._cur_from = np.full((W, 4, 4), np.nan)
+        self._cur_from[-1] = np.eye(4)
+        self._fit_column = None  # the window column the background model was fitted from
         if not np.isfinite(win.pose[:-1, 0, 0]).any():  # first judged frame: the reference
             win.pose[-1] = np.eye(4)
             self.last_fit = None
@@ -238,6 +246,8 @@ class MotionTracker:
             self._prior = (R, t)
             self.last_fit = res
             win.pose[-1] = to_matrix(R, t) @ win.pose[c0]
+            self._cur_from[c0] = to_matrix(R, t)
+            self._fit_column = c0
             break
         else:
             self.last_fit = None
@@ -246,7 +256,45 @@ class MotionTracker:
             return None
         if not np.isfinite(win.pose[-2, 0, 0]):
             return None
-        return win.pose[-1] @ invert(win.pose[-2])
+        return self.cur_from(W - 2)
+
+    def cur_from(self, c: int) -> np.ndarray:
+        """(4, 4) transform from window column ``c``'s camera to the current one (X_cur = T X_c):
+        fitted directly (``refine_references``) when possible, else chained through the poses;
+        NaN when unknown."""
+        win = self.window
+        T = self._cur_from[c]
+        if np.isfinite(T[0, 0]):
+            return T
+        if not (np.isfinite(win.pose[-1, 0, 0]) and np.isfinite(win.pose[c, 0, 0])):
+            return np.full((4, 4), np.nan)
+        chained = win.pose[-1] @ invert(win.pose[c])
+        if self.params.refine_references and self._fit_column is not None and c > self._fit_column:
+            refined = self._refined(c, chained)
+            if refined is not None:
+                self._cur_from[c] = refined
+                return refined
+        return chained
+
+    def _refined(self, c: int, guess: np.ndarray) -> np.ndarray | None:
+        """(4, 4) motion from window column ``c`` to now fitted directly to the tracks seen in
+        both, from the chained ``guess``, or None with too few tracks. Each frame's pose is
+        fitted from the oldest frame of its own window, so two frames' poses lie on different
+        chains whose errors do not cancel: the chained motion between them was off by 0.08-0.13 m
+        (median) against 0.016 m from the oldest column (sim walker_same_dir s105, 640x400)."""
+        win = self.window
+        p = self.params
+        cur_d = win.disparity_px[:, -1]
+        sel = (np.isfinite(win.disparity_px[:, c]) & np.isfinite(cur_d) & np.isfinite(win.xy[:, c, 0])
+               & ~win.on_edge[:, c] & ~win.on_edge[:, -1])
+        if sel.sum() < p.min_points:
+            return None
+        fit = refine_stereo_motion(guess[:3, :3], guess[:3, 3], np.column_stack((win.xy[sel, c], win.disparity_px[sel, c])),
+                                   np.column_stack((win.xy[sel, -1], cur_d[sel])), win.sigma_disparity_px[sel, c],
+                                   win.sigma_disparity_px[sel, -1], self.geom, p.sigma_track_px,
+                                   em_iterations=p.em_iterations, refine_iterations=p.refine_iterations,
+                                   min_depth_m=p.min_depth_m, cov0=win.cov_px2[sel, c], cov1=win.cov_px2[sel, -1])
+        return None if fit is None else to_matrix(*fit)
 
     # ------------------------------------------------------------------ judges
     def _judge_stereo(self) -> _Fit:
@@ -302,7 +350,7 @@ class MotionTracker:
             return np.full(n, np.nan), np.full(n, 3)
         T = np.full((win.W, 4, 4), np.nan)
         for c0 in np.unique(ref[ref >= 0]):
-            T[c0] = win.pose[-1] @ invert(win.pose[c0])
+            T[c0] = self.cur_from(c0)
         contour = p.edge_points == "contour"
         spread = self._near_disparity_spread() if contour and p.contour_spread_noise else np.zeros(0)
         g = self.geom
@@ -407,7 +455,7 @@ class MotionTracker:
         valid_pose = np.isfinite(win.pose[:, 0, 0])
         if np.isfinite(win.pose[-1, 0, 0]):
             for c in np.flatnonzero(valid_pose):
-                T[c] = win.pose[-1] @ invert(win.pose[c])
+                T[c] = self.cur_from(c)
         have = rows >= 0
         px[have] = win.xy[rows[have]]
         g = self.geom

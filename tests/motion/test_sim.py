@@ -5,6 +5,7 @@ without being tuned to one seed's noise."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 pytest.importorskip("casnav.sim")
@@ -124,3 +125,48 @@ def test_edge_points_judged_by_either_side_flag_fewer_static_points_on_real_dept
     either = _static_points_flagged("static_walk", MotionParams(edge_either_side=True))
     contour = _static_points_flagged("static_walk", MotionParams(edge_either_side=False))
     assert either < 0.7 * contour, (either, contour)
+
+
+def _window_motion_errors(refine: bool, scenario: str = "walker_same_dir", seed: int = SEED) -> np.ndarray:
+    """(frames, W-1) |translation error| m of the motion from each window column to now against
+    the sim's true head motion, with the real depth stage."""
+    from casnav.motion.tracker import MotionTracker
+    from casnav.pipeline.process import to_gray
+    from casnav.sim import render_scenario
+    from casnav.sim.scenarios import build_scenario
+    from casnav.stereo.depth import DepthEstimator
+
+    if (scenario, "clip") not in _CACHE:
+        clip = render_scenario(scenario, seed=seed, width=320, height=240, seconds=SECONDS)
+        depth = DepthEstimator(clip.rig)
+        frames = [(to_gray(f.left), f.t_s, depth.compute(f.left, f.right)) for f in clip.frames()]
+        _CACHE[(scenario, "clip")] = (clip.rig, frames, build_scenario(scenario, seed, SECONDS).head)
+    rig, frames, head = _CACHE[(scenario, "clip")]
+    tracker = MotionTracker(rig, MotionParams(refine_references=refine))
+    errs, times = [], []
+    for gray, t_s, depth_map in frames:
+        times.append(t_s)
+        tracker.track(gray, t_s)
+        tracker.classify(depth_map)
+        W = tracker.window.W
+        if len(times) <= W:
+            continue
+        row = []
+        for c in range(W - 1):
+            T = tracker.cur_from(c)
+            a, b = head.pose(times[-W + c]), head.pose(times[-1])
+            R_true = b.R_cw @ a.R_wc
+            row.append(np.linalg.norm(T[:3, 3] - (b.t_cw - R_true @ a.t_cw)))
+        errs.append(row)
+    return np.array(errs)
+
+
+def test_every_window_frame_has_an_accurate_motion_to_now():
+    """The motion from a younger window frame to now, chained through two frames' poses, was
+    about twice as far off as the one fitted from the oldest frame; fitted directly it is not."""
+    chained = np.median(_window_motion_errors(False), axis=0)
+    direct = np.median(_window_motion_errors(True), axis=0)
+    assert chained[0] == pytest.approx(direct[0])          # the oldest column's fit is the same
+    assert chained[1:].max() > 1.5 * chained[0], chained   # the problem the refinement solves
+    assert (direct[1:] <= 1.3 * direct[0] + 0.002).all(), direct
+    assert direct.max() < 0.015, direct                     # m, over up to 5 frames of walking
