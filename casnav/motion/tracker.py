@@ -16,10 +16,11 @@ the camera motion for ground-relative velocities; in homography mode it does not
 Poses are chained: each frame's camera pose (and, for the homography, a reference-to-frame
 homography) is the fitted transform from the oldest usable window frame composed with that
 frame's pose, so tracks younger than the window are judged over their own span and every
-window frame can be expressed in the current camera frame (``track_history``). Two frames'
-poses come from different chains of fits, so the motion between a younger window frame and
-now is refitted directly (``refine_references``, ``cur_from``), from the chained motion, to the
-tracks seen in both; the frame-to-frame ego-motion handed to the objects stage is one of these.
+window frame can be expressed in the current camera frame (``track_history``). With
+``refine_references`` the motion from the previous frame is refitted to the tracks seen in both
+(from the fit's motion) and chains the pose, and the motion from any younger window frame to
+now is refitted likewise when a track is judged from there (``cur_from``): composed through two
+frames' poses it would carry the errors of many fits.
 
 Points on depth edges (``MotionParams.edge_*``): a KLT corner whose window straddles an occluding
 contour is no world point (T-junctions slide as the camera moves). It is left out of the
@@ -134,6 +135,7 @@ class MotionTracker:
         self.last_fit = None  # MlesacResult of the last background fit (for inspection)
         self._cur_from = np.full((self.params.window_frames, 4, 4), np.nan)  # see cur_from
         self._fit_column = None
+        self._last_step = None  # the last refitted frame-to-frame motion (4, 4), or None
 
     @property
     def window(self):
@@ -220,6 +222,7 @@ class MotionTracker:
         self._cur_from = np.full((W, 4, 4), np.nan)
         self._cur_from[-1] = np.eye(4)
         self._fit_column = None  # the window column the background model was fitted from
+        self._background = np.ones(len(win), bool)
         if not np.isfinite(win.pose[:-1, 0, 0]).any():  # first judged frame: the reference
             win.pose[-1] = np.eye(4)
             self.last_fit = None
@@ -245,13 +248,28 @@ class MotionTracker:
             R, t = res.model
             self._prior = (R, t)
             self.last_fit = res
-            win.pose[-1] = to_matrix(R, t) @ win.pose[c0]
-            self._cur_from[c0] = to_matrix(R, t)
+            fitted = to_matrix(R, t)
+            self._background = np.ones(len(sel), bool)  # tracks the fit did not call outliers
+            self._background[np.flatnonzero(sel)] = res.inliers
+            win.pose[-1] = fitted @ win.pose[c0]
+            self._cur_from[c0] = fitted
             self._fit_column = c0
+            if p.refine_references and c0 < W - 2 and np.isfinite(win.pose[-2, 0, 0]):
+                # chain this frame's pose to the previous frame's by their refitted motion (from
+                # the last one: the head moves smoothly at video rates), so that the poses of one
+                # window differ by its own frames' motions only
+                guess = self._last_step if self._last_step is not None else fitted @ invert(
+                    win.pose[-2] @ invert(win.pose[c0]))
+                step = self._refined(W - 2, guess)
+                if step is not None:
+                    self._cur_from[W - 2] = step
+                    win.pose[-1] = step @ win.pose[-2]
+                self._last_step = step
             break
         else:
             self.last_fit = None
             self._prior = None
+            self._last_step = None
             win.pose[-1] = win.pose[-2]  # no model: assume no motion, judge nothing
             return None
         if not np.isfinite(win.pose[-2, 0, 0]):
@@ -278,15 +296,18 @@ class MotionTracker:
 
     def _refined(self, c: int, guess: np.ndarray) -> np.ndarray | None:
         """(4, 4) motion from window column ``c`` to now fitted directly to the tracks seen in
-        both, from the chained ``guess``, or None with too few tracks. Each frame's pose is
-        fitted from the oldest frame of its own window, so two frames' poses lie on different
-        chains whose errors do not cancel: the chained motion between them was off by 0.08-0.13 m
-        (median) against 0.016 m from the oldest column (sim walker_same_dir s105, 640x400)."""
+        both but the fit's outliers, from the chained ``guess``, or None with too few tracks or
+        when the refit moved more than ``refine_max_change_m`` from the guess. The motion fitted from
+        the oldest frame, composed with that frame's pose, left two frames' poses on different
+        chains of fits whose errors grew with the length of the walk and did not cancel: the
+        chained motion between them was off by 0.08-0.13 m (median) against 0.016 m from the
+        oldest column (sim walker_same_dir s105, 640x400, 4 s). Each pose is now chained to the
+        previous frame's by this refit, and every younger column's motion refitted from it."""
         win = self.window
         p = self.params
         cur_d = win.disparity_px[:, -1]
         sel = (np.isfinite(win.disparity_px[:, c]) & np.isfinite(cur_d) & np.isfinite(win.xy[:, c, 0])
-               & ~win.on_edge[:, c] & ~win.on_edge[:, -1])
+               & ~win.on_edge[:, c] & ~win.on_edge[:, -1] & self._background)
         if sel.sum() < p.min_points:
             return None
         fit = refine_stereo_motion(guess[:3, :3], guess[:3, 3], np.column_stack((win.xy[sel, c], win.disparity_px[sel, c])),
@@ -294,7 +315,9 @@ class MotionTracker:
                                    win.sigma_disparity_px[sel, -1], self.geom, p.sigma_track_px,
                                    em_iterations=p.em_iterations, refine_iterations=p.refine_iterations,
                                    min_depth_m=p.min_depth_m, cov0=win.cov_px2[sel, c], cov1=win.cov_px2[sel, -1])
-        return None if fit is None else to_matrix(*fit)
+        if fit is None or not np.linalg.norm(fit[1] - guess[:3, 3]) <= p.refine_max_change_m:
+            return None  # too few tracks, or a refit that left the guess for another motion
+        return to_matrix(*fit)
 
     # ------------------------------------------------------------------ judges
     def _judge_stereo(self) -> _Fit:
