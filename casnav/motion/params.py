@@ -128,6 +128,7 @@ class MotionParams:
     refine_iterations: int = 5         # Gauss–Newton / DLT refinement passes on the inliers
     refine_references: bool = True     # also fit the motion from each younger window frame to now (from the chained
                                        # poses), for the tracks judged from there and the frame-to-frame ego-motion
+    refine_max_points: int = 150       # such a refit uses at most this many tracks, evenly spread over the track list
     refine_max_change_m: float = 0.15  # such a refit is refused when its translation moved farther than this from the
                                        # chained guess (guesses are off by < 0.07 m, 90th percentile, in sim walks), m
     min_depth_m: float = 0.3           # nearest plausible depth; sets the outliers' uniform disparity range
@@ -167,7 +168,7 @@ class MotionParams:
             ("edge_radius_px", 0, False), ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
             ("sigma_track_px", 0.0, True), ("max_anisotropy", 1.0, False), ("homography_sigma_px", 0.0, False),
             ("max_samples", 1, False), ("min_samples", 1, False), ("em_iterations", 1, False),
-            ("min_points", 4, False), ("refine_iterations", 0, False), ("refine_max_change_m", 0.0, True), ("min_depth_m", 0.0, True),
+            ("min_points", 4, False), ("refine_iterations", 0, False), ("refine_max_change_m", 0.0, True), ("refine_max_points", 3, False), ("min_depth_m", 0.0, True),
             ("moving_sigma_ratio", 1.0, True), ("max_frame_evidence", 0.0, True), ("min_track_frames", 1, False),
         )
         for name, low, strict in ranges:

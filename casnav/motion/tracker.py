@@ -310,6 +310,10 @@ class MotionTracker:
                & ~win.on_edge[:, c] & ~win.on_edge[:, -1] & self._background)
         if sel.sum() < p.min_points:
             return None
+        idx = np.flatnonzero(sel)
+        if idx.size > p.refine_max_points:  # evenly spread over the track list (ids: oldest first)
+            sel = np.zeros_like(sel)
+            sel[idx[np.linspace(0, idx.size - 1, p.refine_max_points).astype(np.int64)]] = True
         fit = refine_stereo_motion(guess[:3, :3], guess[:3, 3], np.column_stack((win.xy[sel, c], win.disparity_px[sel, c])),
                                    np.column_stack((win.xy[sel, -1], cur_d[sel])), win.sigma_disparity_px[sel, c],
                                    win.sigma_disparity_px[sel, -1], self.geom, p.sigma_track_px,
