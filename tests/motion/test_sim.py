@@ -127,7 +127,8 @@ def test_edge_points_judged_by_either_side_flag_fewer_static_points_on_real_dept
     assert either < 0.7 * contour, (either, contour)
 
 
-def _window_motion_errors(refine: bool, scenario: str = "walker_same_dir", seed: int = SEED) -> np.ndarray:
+def _window_motion_errors(refine: bool, scenario: str = "walker_same_dir", seed: int = SEED,
+                          seconds: float = SECONDS) -> np.ndarray:
     """(frames, W-1) |translation error| m of the motion from each window column to now against
     the sim's true head motion, with the real depth stage."""
     from casnav.motion.tracker import MotionTracker
@@ -136,12 +137,13 @@ def _window_motion_errors(refine: bool, scenario: str = "walker_same_dir", seed:
     from casnav.sim.scenarios import build_scenario
     from casnav.stereo.depth import DepthEstimator
 
-    if (scenario, "clip") not in _CACHE:
-        clip = render_scenario(scenario, seed=seed, width=320, height=240, seconds=SECONDS)
+    key = (scenario, seed, seconds, "clip")
+    if key not in _CACHE:
+        clip = render_scenario(scenario, seed=seed, width=320, height=240, seconds=seconds)
         depth = DepthEstimator(clip.rig)
         frames = [(to_gray(f.left), f.t_s, depth.compute(f.left, f.right)) for f in clip.frames()]
-        _CACHE[(scenario, "clip")] = (clip.rig, frames, build_scenario(scenario, seed, SECONDS).head)
-    rig, frames, head = _CACHE[(scenario, "clip")]
+        _CACHE[key] = (clip.rig, frames, build_scenario(scenario, seed, seconds).head)
+    rig, frames, head = _CACHE[key]
     tracker = MotionTracker(rig, MotionParams(refine_references=refine))
     errs, times = [], []
     for gray, t_s, depth_map in frames:
@@ -170,3 +172,17 @@ def test_every_window_frame_has_an_accurate_motion_to_now():
     assert chained[1:].max() > 1.5 * chained[0], chained   # the problem the refinement solves
     assert (direct[1:] <= 1.3 * direct[0] + 0.002).all(), direct
     assert direct.max() < 0.015, direct                     # m, over up to 5 frames of walking
+
+
+def test_the_window_motions_do_not_drift_along_a_long_walk():
+    """Composed through two frames' poses, the motion's error grew along the walk (the poses'
+    chains of fits wander apart: 0.016-0.018 m in the first quarter of a 10-s walk, 0.040-0.043 m
+    in the last); refitted, it stays at the oldest column's level."""
+    def quarters(e):
+        q = len(e) // 4
+        return np.median(e[:q], axis=0), np.median(e[-q:], axis=0)
+
+    first, last = quarters(_window_motion_errors(False, "static_walk", seconds=10.0))
+    assert last[1:].min() > 1.5 * first[1:].max(), (first, last)
+    first, last = quarters(_window_motion_errors(True, "static_walk", seconds=10.0))
+    assert last.max() < 0.015 and last[1:].max() <= first.max() + 0.003, (first, last)
