@@ -168,7 +168,8 @@ class MotionParams:
             ("edge_radius_px", 0, False), ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
             ("sigma_track_px", 0.0, True), ("max_anisotropy", 1.0, False), ("homography_sigma_px", 0.0, False),
             ("max_samples", 1, False), ("min_samples", 1, False), ("em_iterations", 1, False),
-            ("min_points", 4, False), ("refine_iterations", 0, False), ("refine_max_change_m", 0.0, True), ("refine_max_points", 3, False), ("min_depth_m", 0.0, True),
+            ("min_points", 4, False), ("refine_iterations", 0, False), ("refine_max_change_m", 0.0, True),
+            ("refine_max_points", 3, False), ("min_depth_m", 0.0, True),
             ("moving_sigma_ratio", 1.0, True), ("max_frame_evidence", 0.0, True), ("min_track_frames", 1, False),
         )
         for name, low, strict in ranges:

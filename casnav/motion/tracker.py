@@ -136,6 +136,7 @@ class MotionTracker:
         self._cur_from = np.full((self.params.window_frames, 4, 4), np.nan)  # see cur_from
         self._fit_column = None
         self._last_step = None  # the last refitted frame-to-frame motion (4, 4), or None
+        self._background = np.ones(0, bool)  # (N,) tracks the last fit did not call outliers
 
     @property
     def window(self):
@@ -279,7 +280,7 @@ class MotionTracker:
     def cur_from(self, c: int) -> np.ndarray:
         """(4, 4) transform from window column ``c``'s camera to the current one (X_cur = T X_c):
         fitted directly (``refine_references``) when possible, else chained through the poses;
-        NaN when unknown."""
+        NaN when unknown. Refits are made on demand, once per frame and column."""
         win = self.window
         T = self._cur_from[c]
         if np.isfinite(T[0, 0]):
@@ -300,7 +301,7 @@ class MotionTracker:
         when the refit moved more than ``refine_max_change_m`` from the guess. The motion fitted from
         the oldest frame, composed with that frame's pose, left two frames' poses on different
         chains of fits whose errors grew with the length of the walk and did not cancel: the
-        chained motion between them was off by 0.08-0.13 m (median) against 0.016 m from the
+        chained motion between them was off by 0.12-0.14 m (median) against 0.017 m from the
         oldest column (sim walker_same_dir s105, 640x400, 4 s). Each pose is now chained to the
         previous frame's by this refit, and every younger column's motion refitted from it."""
         win = self.window
