@@ -129,6 +129,15 @@ class ObjectParams:
     duplicate_overlap: float = 0.6        # a reported track whose box lies this much (fraction of the
                                           # smaller box) inside a better track's, at a compatible
                                           # depth, is the same object and is not reported
+    join_adjacent_tracks: bool = True     # report adjacent tracks at one depth, moving together, as
+                                          # one object (MultiObjectTracker.joined_adjacent): a far car
+                                          # side-on, wider than the size prior, whose few points fell
+                                          # into two boxes. Sim 320x240, seeds 101-106: F1 0.781 / 0.826 /
+                                          # 0.775 -> 0.780 / 0.828 / 0.798, false alarms 10.7 / 15.0 / 32.1
+                                          # -> 10.7 / 12.9 / 26.8 per min; 640x400 0.872 -> 0.873 (101+102),
+                                          # 0.860 -> 0.862 (105+106)
+    join_gap_m: float = 1.0               # largest gap between two such tracks' boxes, m at the nearer
+                                          # depth (0.5: 0.790 on 105+106; 1.5: as 1.0)
     report_coast: int = 2                 # confirmed tracks are still reported this many missed frames
     box_smoothing: float = 0.5            # weight of the new box in the weighted average (1 = none;
                                           # 0.8: F1 0.735 -> 0.731, FA 15 -> 21/min)
@@ -203,5 +212,6 @@ class ObjectParams:
              "ground_min_height_m and ground_max_height_m need 0 < min < max"),
             (0 <= self.ground_max_tilt_deg < 90, "ground_max_tilt_deg must be in [0, 90)"),
             (self.pair_min_residual_sigma >= 0, "pair_min_residual_sigma must be >= 0 (0 = off)"),
+            (self.join_gap_m >= 0, "join_gap_m must be >= 0"),
         )
         require("ObjectParams", checks)

@@ -326,7 +326,7 @@ class ObjectTracker:
 
     def _object(self, tr: Track) -> TrackedObject:
         w, h = self.rig.image_size
-        b = np.clip(tr.box, 0, [w, h, w, h])
+        b = np.clip(tr.box if tr.report_box is None else tr.report_box, 0, [w, h, w, h])
         approaching, ttc = self.tracker.approach(tr)
         vel = tuple(float(v) for v in tr.x[3:]) if self.tracker.velocity_known(tr) else None
         return TrackedObject(
@@ -345,6 +345,8 @@ class ObjectTracker:
         for tr in reported:
             if tr.det_index is not None:
                 lut[tr.det_index + 1] = tr.id
+            for j in tr.part_det_indices:
+                lut[j + 1] = tr.id
         mask = np.zeros(labels.shape, np.uint16)
         if span is not None:  # labels are 0 outside it (a full-image gather costs ~0.1 ms)
             x0, y0, x1, y1 = span

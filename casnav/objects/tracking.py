@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from casnav.objects.boxes import box_gap_px, fits_largest_object
 from casnav.objects.params import ObjectParams
 
 MAX_ID = 65535  # ids also label the uint16 mask
@@ -81,6 +82,9 @@ class Track:
     det_index: int | None = None  # index of this frame's detection, None when coasting
     range_x: np.ndarray | None = None  # (2,) [range m, range rate m/s] relative to the wearer
     range_P: np.ndarray | None = None  # (2, 2) its covariance
+    report_box: np.ndarray | None = None  # (4,) px: this frame's reported box when adjacent parts
+                                          # of the same object were joined into it, else None
+    part_det_indices: tuple = ()  # this frame's detections of the tracks joined into it
 
 
 def box_iou(a, b) -> float:
@@ -259,7 +263,59 @@ class MultiObjectTracker:
         self.tracks = kept
         reported = [tr for tr in self.tracks
                     if tr.confirmed and tr.missed <= p.report_coast and not self.surely_static(tr)]
-        return self.without_duplicates(reported)
+        reported = self.without_duplicates(reported)
+        return self.joined_adjacent(reported) if p.join_adjacent_tracks else reported
+
+    def moving_together(self, a: Track, b: Track) -> bool:
+        """Whether two tracks' ground velocities agree within ``gate_sigmas`` (Mahalanobis
+        distance of their difference under both covariances); True while either is unknown."""
+        if not (self.velocity_known(a) and self.velocity_known(b)):
+            return True
+        dv = a.x[3:] - b.x[3:]
+        S = a.P[3:, 3:] + b.P[3:, 3:]
+        return float(dv @ np.linalg.solve(S, dv)) <= self.params.gate_sigmas ** 2
+
+    def joined_adjacent(self, tracks: list[Track]) -> list[Track]:
+        """Join tracks that are parts of one object: boxes within ``join_gap_m`` of each other
+        (metric, at the nearer depth), depths compatible (``max_log_depth_ratio``), moving
+        together (``moving_together``) and their union no larger than the largest object. A far
+        car side-on is wider than the size prior's box, and its few moving points can fall into
+        two boxes; each becomes a track, and each alone covers too little of the car. The better
+        track (``_better_first``) keeps its identity and reports the union
+        (``report_box``); the other is not reported, its detection labels the better one's mask."""
+        p = self.params
+        for tr in tracks:
+            tr.report_box, tr.part_det_indices = None, ()
+        kept: list[Track] = []
+        for tr in self._better_first(tracks):
+            host = None
+            for other in kept:
+                z1, z2 = max(float(tr.x[2]), 1e-3), max(float(other.x[2]), 1e-3)
+                if abs(math.log(z1 / z2)) > p.max_log_depth_ratio:
+                    continue
+                ob = other.box if other.report_box is None else other.report_box
+                if box_gap_px(tr.box, ob) > p.join_gap_m * self.f_px / min(z1, z2):
+                    continue
+                union = np.array([min(tr.box[0], ob[0]), min(tr.box[1], ob[1]),
+                                  max(tr.box[2], ob[2]), max(tr.box[3], ob[3])])
+                if not fits_largest_object(union, min(z1, z2), self.f_px, p):
+                    continue
+                if not self.moving_together(tr, other):
+                    continue
+                host = other
+                break
+            if host is None:
+                kept.append(tr)
+                continue
+            host.report_box = union
+            extra = () if tr.det_index is None else (tr.det_index,)
+            host.part_det_indices = host.part_det_indices + extra + tr.part_det_indices
+        return [tr for tr in tracks if any(tr is k for k in kept)]
+
+    @staticmethod
+    def _better_first(tracks: list[Track]) -> list[Track]:
+        """The tracks, better first: measured this frame, then fewer misses, more hits, older id."""
+        return sorted(tracks, key=lambda tr: (tr.det_index is None, tr.missed, -tr.hits, tr.id))
 
     def without_duplicates(self, tracks: list[Track]) -> list[Track]:
         """Drop tracks that duplicate a better one: most of the smaller box (``duplicate_overlap``
@@ -267,7 +323,7 @@ class MultiObjectTracker:
         whose detections split or jumped between two tracks. The better track is the one measured
         this frame, then the one with more hits (the older identity is kept)."""
         p = self.params
-        order = sorted(tracks, key=lambda tr: (tr.det_index is None, tr.missed, -tr.hits, tr.id))
+        order = self._better_first(tracks)
         kept: list[Track] = []
         for tr in order:
             dup = False

@@ -50,3 +50,31 @@ def test_moving_memory_by_track_id():
     off = ObjectTracker(rig, ObjectParams())
     off._recently_moving(_estimate([1], [True]))
     assert off._recently_moving(_estimate([1], [False])).tolist() == [False]
+
+
+def test_adjacent_parts_at_one_depth_are_reported_as_one_object():
+    mt = MultiObjectTracker(200.0, 160.0, 120.0, 0.075, ObjectParams())
+    # at 14 m, join_gap_m = 1 m is 14.3 px: boxes 10 px apart are parts of one far car
+    a = _track(1, (100, 100, 120, 115), 14.0, hits=8, det_index=0)
+    b = _track(2, (130, 101, 150, 116), 14.5, hits=4, det_index=1)
+    apart = _track(3, (170, 100, 190, 115), 14.0, hits=4, det_index=2)        # 20 px from the union
+    other_depth = _track(4, (152, 100, 165, 115), 25.0, hits=4, det_index=3)  # behind it
+    assert [t.id for t in mt.joined_adjacent([a, b, apart, other_depth])] == [1, 3, 4]
+    assert a.report_box.tolist() == [100, 100, 150, 116]
+    assert a.part_det_indices == (1,)
+    assert apart.report_box is None and apart.part_det_indices == ()
+    off = MultiObjectTracker(200.0, 160.0, 120.0, 0.075, ObjectParams(join_gap_m=0.5))
+    assert [t.id for t in off.joined_adjacent([a, b, apart, other_depth])] == [1, 2, 3, 4]
+    assert a.report_box is None  # each call starts afresh
+
+
+def test_adjacent_tracks_moving_apart_stay_two_objects():
+    mt = MultiObjectTracker(200.0, 160.0, 120.0, 0.075, ObjectParams())
+    left = _track(1, (100, 100, 120, 150), 5.0, hits=8, det_index=0)
+    right = _track(2, (125, 100, 145, 150), 5.0, hits=8, det_index=1)
+    for tr, vx in ((left, 1.4), (right, -1.4)):  # two people passing each other
+        tr.x[3] = vx
+        tr.P = np.eye(6) * 0.01
+    assert [t.id for t in mt.joined_adjacent([left, right])] == [1, 2]
+    right.x[3] = 1.3  # walking side by side: one group
+    assert [t.id for t in mt.joined_adjacent([left, right])] == [1]

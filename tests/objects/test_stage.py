@@ -279,3 +279,21 @@ def test_box_seeds_leave_out_only_ground_seeds_outside_the_mask():
     assert ObjectTracker._box_seeds(seeds, labels, 2, None).all()
     labels[35, 15] = 2                 # a ground pixel the mask took (the feet) keeps its seed
     assert ObjectTracker._box_seeds(seeds, labels, 2, ground)[2]
+
+
+def test_two_halves_of_a_far_object_are_one_object(rng):
+    # two parts at 14 m, 0.8 m apart (more than merge_gap_m, less than join_gap_m), moving together
+    halves = [synth.Mover(x_m=x, z_m=14.0, width_m=1.4, height_m=1.4, vx_mps=-1.5, n_points=12)
+              for x in (-1.1, 1.1)]
+    joined = run(halves, 8, rng=rng)[-1]
+    apart = run(halves, 8, rng=np.random.default_rng(5), params=ObjectParams(join_adjacent_tracks=False))[-1]
+    assert len(apart[1].objects) == 2
+    t, frame, truth, _ = joined
+    assert len(frame.objects) == 1
+    obj = frame.objects[0]
+    union = (min(r[2][0] for r in truth), min(r[2][1] for r in truth),
+             max(r[2][2] for r in truth), max(r[2][3] for r in truth))
+    assert box_iou(obj.box, union) > 0.7
+    for r in truth:  # both halves' pixels carry the object's id
+        x0, y0, x1, y1 = r[2]
+        assert (frame.mask[y0:y1, x0:x1] == obj.id).mean() > 0.5
