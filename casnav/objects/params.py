@@ -107,6 +107,18 @@ class ObjectParams:
     ground_min_height_m: float = 0.8      # the camera is this high above the ground at least, m
     ground_max_height_m: float = 2.5      # and at most, m
     ground_max_tilt_deg: float = 35.0     # largest angle between its normal and the image's down axis (head pitch and roll), deg
+    ground_seed_sigmas: float = 1.5       # a moving point on ground pixels that the mask did not take
+                                          # is left out of its object's box only where its height above
+                                          # the ground is known to ground_height_m / this (1-sigma camera
+                                          # height · ground_disparity_sigma_px / d, d its own disparity:
+                                          # within 5.2 m at 320x240, 10.3 m at 640x400); farther, the
+                                          # ground tests are noise and cut a far car's lower half off its
+                                          # box. 0 = every seed judged. With join_adjacent_tracks, seeds
+                                          # 101-106, 320x240: F1 0.780 / 0.828 / 0.798 -> 0.779 / 0.838 /
+                                          # 0.807, false alarms 10.7 / 12.9 / 26.8 -> 8.6 / 10.7 / 22.5 per
+                                          # min; 640x400: 0.873 / 0.911 / 0.862 -> 0.876 / 0.913 / 0.878.
+                                          # 2.0: 0.772 (101+102; a person's box at 4.5 m widened by ground
+                                          # points at his feet) and 0.810 (105+106)
     camera_height_m: float = 1.6          # camera above the ground (head-mounted), m
     ground_gradient_frac: float = 0.5     # ground-like if d(disparity)/dy >= frac * B / camera height
     ground_dy_px: int = 3                 # half-span (rows) of the vertical disparity gradient
@@ -213,5 +225,6 @@ class ObjectParams:
             (0 <= self.ground_max_tilt_deg < 90, "ground_max_tilt_deg must be in [0, 90)"),
             (self.pair_min_residual_sigma >= 0, "pair_min_residual_sigma must be >= 0 (0 = off)"),
             (self.join_gap_m >= 0, "join_gap_m must be >= 0"),
+            (self.ground_seed_sigmas >= 0, "ground_seed_sigmas must be >= 0 (0 = off)"),
         )
         require("ObjectParams", checks)

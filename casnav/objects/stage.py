@@ -146,7 +146,9 @@ class ObjectTracker:
                 sel = labels[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]] == k + 1
                 if int(sel.sum()) >= p.mask_min_px:
                     mb = mask_box(labels, k + 1, windows[k], p.mask_profile_frac)
-                    keep = self._box_seeds(seeds, labels, k + 1, ground_px)
+                    with np.errstate(divide="ignore"):
+                        seed_d = self.rig.f_px * self.rig.baseline_m / z[idx]
+                    keep = self._box_seeds(seeds, labels, k + 1, ground_px, seed_d, self._ground_seed_min_disparity())
                     if keep.any():  # seeds on the ground that the mask did not take do not widen it
                         s_in = seeds[keep]
                         pbox = (s_in[:, 0].min(), s_in[:, 1].min(), s_in[:, 0].max() + 1, s_in[:, 1].max() + 1)
@@ -169,10 +171,13 @@ class ObjectTracker:
         return dets, labels, (self._span(windows) if windows else None)
 
     @staticmethod
-    def _box_seeds(seeds: np.ndarray, labels: np.ndarray, label: int, ground: np.ndarray | None) -> np.ndarray:
+    def _box_seeds(seeds: np.ndarray, labels: np.ndarray, label: int, ground: np.ndarray | None,
+                   seed_disparity_px: np.ndarray | None = None, min_disparity_px: float = 0.0) -> np.ndarray:
         """(K,) bool: the seeds (K, 2) px that span the object's box: all but those on ``ground``
         pixels (falsely flagged ground texture next to a person) that its mask ``label`` did not
-        take. ground: (H, W) bool or None (then all)."""
+        take. ground: (H, W) bool or None (then all). seed_disparity_px: (K,) px, the seeds' own
+        disparities; seeds below ``min_disparity_px`` (or NaN) are kept whatever their pixels say:
+        their height above the ground is not known well enough to call them ground."""
         keep = np.ones(len(seeds), bool)
         if ground is None:
             return keep
@@ -181,7 +186,16 @@ class ObjectTracker:
         ok = (si[:, 0] >= 0) & (si[:, 0] < w) & (si[:, 1] >= 0) & (si[:, 1] < h)
         y, x = si[ok, 1], si[ok, 0]
         keep[ok] = (labels[y, x] == label) | ~ground[y, x]
+        if seed_disparity_px is not None and min_disparity_px > 0:
+            keep |= ~(np.asarray(seed_disparity_px, np.float64) >= min_disparity_px)
         return keep
+
+    def _ground_seed_min_disparity(self) -> float:
+        """Disparity (px) above which a seed's height above the ground plane is known to
+        ``ground_height_m`` / ``ground_seed_sigmas`` (1-sigma camera height · σ_d / d, σ_d =
+        ``ground_disparity_sigma_px``); 0 when ``ground_seed_sigmas`` is 0 (every seed judged)."""
+        p = self.params
+        return p.ground_seed_sigmas * p.camera_height_m * p.ground_disparity_sigma_px / p.ground_height_m
 
     def _grow(self, depth: DepthMap, labels: np.ndarray, seeds: np.ndarray, depth_m: float, label: int,
               win: tuple[int, int, int, int], blocked: np.ndarray, plane_ground: np.ndarray | None,

@@ -279,6 +279,19 @@ def test_box_seeds_leave_out_only_ground_seeds_outside_the_mask():
     assert ObjectTracker._box_seeds(seeds, labels, 2, None).all()
     labels[35, 15] = 2                 # a ground pixel the mask took (the feet) keeps its seed
     assert ObjectTracker._box_seeds(seeds, labels, 2, ground)[2]
+    labels[35, 15] = 0
+    # a seed too far for its height above the ground to be known stays, whatever its pixel says
+    d = np.array([3.0, 3.0, 1.5, np.nan])
+    assert ObjectTracker._box_seeds(seeds, labels, 2, ground, d, 2.0).tolist() == [True, True, True, True]
+    assert ObjectTracker._box_seeds(seeds, labels, 2, ground, d, 1.0).tolist() == [True, True, False, True]
+
+
+def test_ground_seed_disparity_bound_follows_the_height_precision():
+    p = ObjectParams(ground_seed_sigmas=1.5)
+    d_min = ObjectTracker(synth.rig(), p)._ground_seed_min_disparity()
+    # there, camera height * sigma_d / d is ground_height_m / 1.5
+    assert d_min * p.ground_height_m / 1.5 == pytest.approx(p.camera_height_m * p.ground_disparity_sigma_px)
+    assert ObjectTracker(synth.rig(), ObjectParams(ground_seed_sigmas=0))._ground_seed_min_disparity() == 0
 
 
 def test_two_halves_of_a_far_object_are_one_object(rng):
