@@ -7,10 +7,11 @@ from numba import njit
 
 @njit(nogil=True, cache=True)
 def grow_region(depth_m, blocked, labels, seeds_yx, label, z_lo, z_hi, step_abs_m, step_rel,
-                x0, y0, x1, y1):
+                x0, y0, x1, y1, step_z2_per_m=0.0):
     """Label, with ``label``, every pixel 4-connected to a seed through pixels that are inside the
     window [x0, x1) x [y0, y1), not blocked, not yet labelled, have a finite depth in [z_lo, z_hi]
-    and differ from the neighbour they were reached from by at most step_abs_m + step_rel * depth.
+    and differ from the neighbour they were reached from by at most step_abs_m + step_rel * depth,
+    or step_z2_per_m * depth² when that is larger (a disparity step, Δz = z²·Δd/(f·B)).
 
     depth_m: (H, W) float32, metres, NaN = invalid.  blocked: (H, W) bool.
     labels: (H, W) uint16, modified in place (0 = free).  seeds_yx: (K, 2) int64 (row, col).
@@ -49,7 +50,7 @@ def grow_region(depth_m, blocked, labels, seeds_yx, label, z_lo, z_hi, step_abs_
         x = qx[head]
         head += 1
         z = depth_m[y, x]
-        tol = step_abs_m + step_rel * z
+        tol = max(step_abs_m + step_rel * z, step_z2_per_m * z * z)
         for d in range(4):
             ny = y + dys[d]
             nx = x + dxs[d]

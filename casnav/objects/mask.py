@@ -67,14 +67,17 @@ def object_window(seeds_px: np.ndarray, depth_m: float, f_px: float, image_size:
 def grow_object_mask(depth_m: np.ndarray, blocked: np.ndarray, labels: np.ndarray,
                      seeds_px: np.ndarray, object_depth_m: float, label: int,
                      window: tuple[int, int, int, int], params: ObjectParams = ObjectParams(),
-                     fb_px_m: float | None = None) -> int:
+                     fb_px_m: float | None = None, step_fb_px_m: float | None = None) -> int:
     """Grow one object's mask into ``labels`` (in place) and return its pixel count.
 
     depth_m: (H, W) float32 metres, NaN = invalid.  blocked: (H, W) bool (e.g. ground-like).
     labels: (H, W) uint16, 0 = free; pixels already labelled are not taken.
     seeds_px: (K, 2) float px (x, y), the object's moving points.  label: 1..65535.
     The depths taken span ± ``mask_depth_range_m`` around ``object_depth_m``, and at least the
-    object's depth range (``depth_range_m``; fb_px_m = f·B, px·m, None = no stereo noise).
+    object's depth range (``depth_range_m``; fb_px_m = f·B, px·m, None = no stereo noise), across
+    depth steps up to ``mask_step_abs_m`` + ``mask_step_rel``·Z, or ``mask_step_disparity_px`` in
+    disparity when that is more (far away, where one disparity step spans metres; step_fb_px_m =
+    f·B, px·m, None = no such floor).
     """
     lo, hi = depth_range_m(object_depth_m, params, fb_px_m)
     lo = min(lo, object_depth_m - params.mask_depth_range_m)
@@ -86,7 +89,8 @@ def grow_object_mask(depth_m: np.ndarray, blocked: np.ndarray, labels: np.ndarra
                            np.ascontiguousarray(blocked, dtype=np.bool_), labels, seeds_yx,
                            np.uint16(label), float(lo), float(hi),
                            float(params.mask_step_abs_m), float(params.mask_step_rel),
-                           int(x0), int(y0), int(x1), int(y1)))
+                           int(x0), int(y0), int(x1), int(y1),
+                           float(params.mask_step_disparity_px / step_fb_px_m) if step_fb_px_m else 0.0))
 
 
 def extend_to_feet(depth_m: np.ndarray, ground: np.ndarray, labels: np.ndarray, label: int,

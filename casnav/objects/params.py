@@ -66,6 +66,16 @@ class ObjectParams:
                                           # side seen obliquely spans its length), metres
     mask_step_abs_m: float = 0.15         # max depth step between 4-neighbours inside one object, m
     mask_step_rel: float = 0.03           # plus this fraction of depth (disparity quantisation)
+    mask_step_disparity_px: float = 0.15  # or this disparity step between 4-neighbours, px, when it is
+                                          # more (beyond ~6 m at 320x240, ~8.5 m at 640x400): far away
+                                          # the dense disparity's noise alone breaks the metric steps, and
+                                          # a far car's mask covered a few of its pixels. Sim seeds 101-106,
+                                          # F1 / pixel F: 320x240 0.779 / 0.838 / 0.807 -> 0.778 / 0.842 /
+                                          # 0.832 and 0.268 / 0.281 / 0.268 -> 0.343 / 0.374 / 0.348;
+                                          # 640x400 0.876 / 0.913 / 0.878 -> 0.876 / 0.905 / 0.887 and
+                                          # 0.376 / 0.385 / 0.357 -> 0.437 / 0.443 / 0.419. 0.1: 0.775 /
+                                          # 0.820 (320x240 101+102 / 105+106), 0.908 (640x400 103+104);
+                                          # 0.25: 0.770 / 0.831, 0.884 (640x400 105+106). 0 = off
     mask_min_px: int = 30                 # a mask smaller than this is not used to size the box
     mask_profile_frac: float = 0.25       # the box spans the mask's columns (rows) holding more than
                                           # this fraction of a typical column's (row's) pixels: thin
@@ -226,5 +236,6 @@ class ObjectParams:
             (self.pair_min_residual_sigma >= 0, "pair_min_residual_sigma must be >= 0 (0 = off)"),
             (self.join_gap_m >= 0, "join_gap_m must be >= 0"),
             (self.ground_seed_sigmas >= 0, "ground_seed_sigmas must be >= 0 (0 = off)"),
+            (self.mask_step_disparity_px >= 0, "mask_step_disparity_px must be >= 0 (0 = off)"),
         )
         require("ObjectParams", checks)

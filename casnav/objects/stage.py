@@ -207,14 +207,18 @@ class ObjectTracker:
         (``blocked``)."""
         p = self.params
         if plane_blocked is not None:
-            n_px = grow_object_mask(depth.depth_m, plane_blocked, labels, seeds, depth_m, label, win, p)
+            n_px = grow_object_mask(depth.depth_m, plane_blocked, labels, seeds, depth_m, label, win, p, step_fb_px_m=self._fb())
             if n_px >= p.mask_min_px:
                 extend_to_feet(depth.depth_m, plane_ground, labels, label, win,
                                int(np.ceil(p.ground_height_m * self.rig.f_px / depth_m)), p)
                 return
             sub = labels[win[1]:win[3], win[0]:win[2]]
             sub[sub == label] = 0
-        grow_object_mask(depth.depth_m, blocked, labels, seeds, depth_m, label, win, p)
+        grow_object_mask(depth.depth_m, blocked, labels, seeds, depth_m, label, win, p, step_fb_px_m=self._fb())
+
+    def _fb(self) -> float | None:
+        """f·B, px·m, for the masks' disparity steps; None when ``mask_step_disparity_px`` is 0."""
+        return self.rig.f_px * self.rig.baseline_m if self.params.mask_step_disparity_px > 0 else None
 
     def _expansion_rate(self, ids: np.ndarray, pts: np.ndarray, range_m: float, t_s: float):
         """(range rate m/s, 1-sigma) of an object from the expansion of its points ``pts`` (K, 2)

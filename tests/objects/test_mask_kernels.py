@@ -7,7 +7,8 @@ import pytest
 from casnav.objects._mask_kernels import ground_gradient, grow_region
 
 
-def reference_grow(depth, blocked, labels, seeds, label, z_lo, z_hi, step_abs, step_rel, x0, y0, x1, y1):
+def reference_grow(depth, blocked, labels, seeds, label, z_lo, z_hi, step_abs, step_rel, x0, y0, x1, y1,
+                   step_z2=0.0):
     """Slow, obvious BFS."""
     h, w = depth.shape
     x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
@@ -26,7 +27,8 @@ def reference_grow(depth, blocked, labels, seeds, label, z_lo, z_hi, step_abs, s
     while q:
         y, x = q.popleft()
         for ny, nx in ((y - 1, x), (y + 1, x), (y, x - 1), (y, x + 1)):
-            if ok(ny, nx) and abs(depth[ny, nx] - depth[y, x]) <= step_abs + step_rel * depth[y, x]:
+            z = float(depth[y, x])
+            if ok(ny, nx) and abs(depth[ny, nx] - z) <= max(step_abs + step_rel * z, step_z2 * z * z):
                 labels[ny, nx] = label
                 q.append((ny, nx))
                 n += 1
@@ -42,7 +44,8 @@ def test_grow_region_matches_reference(rng):
         a = np.zeros(depth.shape, np.uint16)
         a[rng.random(depth.shape) < 0.02] = 7  # taken by another object
         b = a.copy()
-        args = (3, 4.0, 6.5, 0.1, 0.01, 5, 2, 45, 38)
+        step_z2 = 0.0 if trial % 2 else 0.006  # the disparity floor: 0.15 m at 5 m
+        args = (3, 4.0, 6.5, 0.1, 0.01, 5, 2, 45, 38, step_z2)
         n_k = grow_region(depth, blocked, a, seeds, np.uint16(3), *args[1:])
         n_r = reference_grow(depth, blocked, b, seeds, 3, *args[1:])
         assert n_k == n_r
@@ -92,3 +95,21 @@ def test_ground_gradient_matches_reference(rng, dy):
         ground_gradient(d, dy, thresh, out)
         np.testing.assert_array_equal(out, reference_ground_gradient(d, dy, thresh))
         assert 0 < out.sum() < out.size or h <= 2 * dy
+
+
+def test_grow_region_far_away_follows_disparity_steps():
+    # a far surface at 15 m with disparity noise: 0.4-m steps between neighbours, more than
+    # step_abs + step_rel * z = 0.15 + 0.01 * 15.4 m; with f*B = 16.5 px*m one 0.15-px disparity
+    # step at 15 m is 15² * 0.15 / 16.5 = 2 m
+    depth = np.full((10, 30), 15.0, np.float32)
+    depth[:, 1::2] = 15.4
+    depth[:, 20:] = 40.0  # the background behind it: a step of 25 m
+    seeds = np.array([[5, 3]], np.int64)
+    plain = np.zeros(depth.shape, np.uint16)
+    grow_region(depth, np.zeros(depth.shape, bool), plain, seeds, np.uint16(1), 10.0, 50.0, 0.15, 0.01,
+                0, 0, 30, 10)
+    assert (plain == 1).sum() == 10 and (plain[:, 3] == 1).all()  # its own column only
+    floor = np.zeros(depth.shape, np.uint16)
+    n = grow_region(depth, np.zeros(depth.shape, bool), floor, seeds, np.uint16(1), 10.0, 50.0, 0.15, 0.01,
+                    0, 0, 30, 10, 0.15 / 16.5)
+    assert n == 200 and (floor[:, :20] == 1).all() and (floor[:, 20:] == 0).all()
