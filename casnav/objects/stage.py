@@ -4,8 +4,9 @@ Per frame: the moving points -> boxes (mode depth, size prior over f/Z, RANSAC, 
 outliers) -> a dense mask grown from each box's points through depth-consistent pixels, kept off
 the ground (the plane fitted to the disparity map, ``objects.ground``, and a vertical-gradient
 test); its bounding box and the points not left on the ground become the object's box -> tracks
-(IDs, Kalman position/velocity relative to the ground, approaching, time to contact) -> urgency
-ranking; ``nearest`` is the most urgent object's id.
+(IDs, Kalman position/velocity relative to the ground, approaching, time to contact; adjacent
+tracks at one depth that move together are reported as one object) -> urgency ranking;
+``nearest`` is the most urgent object's id.
 """
 
 from __future__ import annotations

@@ -21,7 +21,10 @@ raises nothing); a reported track coasts on its prediction for ``report_coast`` 
 is dropped after ``max_missed``; a tentative one is dropped at its first miss. A track whose ground
 speed is below ``static_speed_mps`` (speed + ``static_sigmas``·σ below it) is kept but not
 reported: a static object whose points the motion stage flagged (a bollard the wearer walks
-towards) is not independently moving, whatever its image motion.
+towards) is not independently moving, whatever its image motion. Of two reported tracks, one
+whose box lies mostly inside the other's is a duplicate (``without_duplicates``); two adjacent
+ones at one depth, moving together, are parts of one object and are reported as their union
+(``joined_adjacent``).
 """
 
 from __future__ import annotations
