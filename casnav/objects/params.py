@@ -76,6 +76,15 @@ class ObjectParams:
                                           # 0.376 / 0.385 / 0.357 -> 0.437 / 0.443 / 0.419. 0.1: 0.775 /
                                           # 0.820 (320x240 101+102 / 105+106), 0.908 (640x400 103+104);
                                           # 0.25: 0.770 / 0.831, 0.884 (640x400 105+106). 0 = off
+    contour_radius_px: int = 5            # a detection whose points lie mostly within this of a
+                                          # nearer one's mask (farther by > 2 object_depth_extent_m) is
+                                          # a ghost: silhouette tracks moving with the nearer mover but
+                                          # sampling the depth behind it (about the LK window's half
+                                          # side, 4 px, + 1). 0 = off. Sim seeds 101-106: 320x240 F1
+                                          # 0.778 / 0.842 / 0.832 -> 0.778 / 0.842 / 0.835, 640x400
+                                          # 0.876 / 0.905 / 0.887 -> 0.876 / 0.908 / 0.896 (precision
+                                          # 0.943 -> 0.963, false alarms 12.9 -> 9.6 per min on 105+106)
+    contour_max_frac: float = 0.5         # "mostly": this fraction of its points
     mask_min_px: int = 30                 # a mask smaller than this is not used to size the box
     mask_profile_frac: float = 0.25       # the box spans the mask's columns (rows) holding more than
                                           # this fraction of a typical column's (row's) pixels: thin
@@ -237,5 +246,7 @@ class ObjectParams:
             (self.join_gap_m >= 0, "join_gap_m must be >= 0"),
             (self.ground_seed_sigmas >= 0, "ground_seed_sigmas must be >= 0 (0 = off)"),
             (self.mask_step_disparity_px >= 0, "mask_step_disparity_px must be >= 0 (0 = off)"),
+            (self.contour_radius_px >= 0, "contour_radius_px must be >= 0 (0 = off)"),
+            (0 < self.contour_max_frac <= 1, "contour_max_frac must be in (0, 1]"),
         )
         require("ObjectParams", checks)

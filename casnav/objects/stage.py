@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from casnav.objects.boxes import BoxFit, box_gap_px, find_objects, fits_largest_object
@@ -169,7 +170,47 @@ class ObjectTracker:
                 rate = self._expansion_rate(ids[idx], seeds, float(np.linalg.norm(pos)), t_s)
             dets.append(Detection(box, zobj, pos, sigma_z, float(np.clip(np.mean(prob[idx]), 0.0, 1.0)),
                                   *(rate if rate is not None else (None, None))))
-        return dets, labels, (self._span(windows) if windows else None)
+        if p.mask_enabled and p.contour_radius_px > 0 and len(dets) > 1:
+            seeds_of = [pts[np.concatenate([f.point_idx for f in g])] for g in groups]
+            dets, labels = self._without_contour_ghosts(dets, seeds_of, labels, windows)
+        return dets, labels, (self._span(windows) if windows and dets else None)
+
+    def _without_contour_ghosts(self, dets: list[Detection], seeds_of: list[np.ndarray], labels: np.ndarray,
+                                windows: list) -> tuple[list[Detection], np.ndarray]:
+        """Drop the ghosts behind movers: detections whose points (``seeds_of[k]``, (K, 2) px)
+        lie mostly (``contour_max_frac``) within ``contour_radius_px`` of the mask of a detection
+        nearer by more than twice ``object_depth_extent_m``. Tracks on a mover's silhouette move
+        with it but sample the depth behind it, and make an object there; an object passing
+        behind the mover keeps points of its own away from that contour. Returns the kept
+        detections and ``labels`` (H, W) uint16 renumbered 1..n for them."""
+        p = self.params
+        h, w = labels.shape
+        r = int(p.contour_radius_px)
+        disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        by_depth = sorted(range(len(dets)), key=lambda k: dets[k].depth_m)
+        drop: set[int] = set()
+        for a, j in enumerate(by_depth):
+            behind = [k for k in by_depth[a + 1:]
+                      if dets[k].depth_m - dets[j].depth_m >= 2 * p.object_depth_extent_m]
+            if not behind:
+                continue
+            x0, y0 = max(0, windows[j][0] - r), max(0, windows[j][1] - r)
+            x1, y1 = min(w, windows[j][2] + r), min(h, windows[j][3] + r)
+            near = np.zeros((h, w), bool)  # the nearer mask, widened by the radius
+            near[y0:y1, x0:x1] = cv2.dilate((labels[y0:y1, x0:x1] == j + 1).astype(np.uint8), disk) > 0
+            for k in behind:
+                if k in drop:
+                    continue
+                si = np.rint(seeds_of[k]).astype(np.int64)
+                on = near[np.clip(si[:, 1], 0, h - 1), np.clip(si[:, 0], 0, w - 1)]
+                if float(on.mean()) >= p.contour_max_frac:
+                    drop.add(k)
+        if not drop:
+            return dets, labels
+        keep = [k for k in range(len(dets)) if k not in drop]
+        lut = np.zeros(len(dets) + 1, np.uint16)
+        lut[np.array(keep) + 1] = np.arange(1, len(keep) + 1)
+        return [dets[k] for k in keep], lut[labels]
 
     @staticmethod
     def _box_seeds(seeds: np.ndarray, labels: np.ndarray, label: int, ground: np.ndarray | None,

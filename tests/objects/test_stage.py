@@ -310,3 +310,40 @@ def test_two_halves_of_a_far_object_are_one_object(rng):
     for r in truth:  # both halves' pixels carry the object's id
         x0, y0, x1, y1 = r[2]
         assert (frame.mask[y0:y1, x0:x1] == obj.id).mean() > 0.5
+
+
+def _with_silhouette_ghosts(frames, n_ghost, rng):
+    """The frames of ``synth.walk`` with ``n_ghost`` moving points just outside the first mover's
+    right edge, at the depth behind it (tracks on a silhouette move with the mover but sample the
+    background's depth)."""
+    for t, motion, depth, truth in frames:
+        x0, y0, x1, y1 = truth[0][2]
+        gp = np.column_stack([np.full(n_ghost, x1 + 1.5), rng.uniform(y0 + 2, synth.CY + 18, n_ghost)])
+        gz = depth.depth_m[gp[:, 1].astype(int), gp[:, 0].astype(int)]
+        p = np.concatenate([motion.points_px, gp]).astype(np.float32)
+        z = np.concatenate([motion.depth_m, gz]).astype(np.float32)
+        moving = np.concatenate([motion.moving, np.ones(n_ghost, bool)])
+        yield t, synth.motion_estimate(p, z, moving, motion.ego_R, motion.ego_t_m), depth, truth
+
+
+@pytest.mark.parametrize("radius_px, ghost_reported", [(5, False), (0, True)])
+def test_silhouette_tracks_with_the_depth_behind_make_no_ghost(rng, radius_px, ghost_reported):
+    person = synth.Mover(x_m=0.0, z_m=4.0, width_m=0.6, height_m=1.75, vx_mps=0.8, n_points=20)
+    tracker = ObjectTracker(synth.rig(), ObjectParams(contour_radius_px=radius_px), seed=3)
+    frames = _with_silhouette_ghosts(synth.walk([person], 6, FPS, 0.0, 0.0, rng), 8, rng)
+    for t, motion, depth, truth in frames:
+        assert depth.depth_m[int(synth.CY), int(truth[0][2][2] + 1.5)] == pytest.approx(synth.WALL_M)
+        frame = tracker.update(motion, depth, t)
+    depths = sorted(o.depth_m for o in frame.objects)
+    assert depths and abs(depths[0] - 4.0) < 0.3              # the person
+    assert any(z > 15.0 for z in depths) == ghost_reported    # a "mover" at the wall behind him
+    if not ghost_reported:
+        assert len(frame.objects) == 1 and set(np.unique(frame.mask)) == {0, frame.objects[0].id}
+
+
+def test_an_object_passing_behind_a_mover_is_not_a_ghost(rng):
+    person = synth.Mover(x_m=0.0, z_m=4.0, width_m=0.6, height_m=1.75, vx_mps=0.8, n_points=20)
+    car = synth.Mover(x_m=1.6, z_m=14.0, width_m=4.0, height_m=1.5, vx_mps=-1.5, n_points=20)
+    out = run([person, car], 6, rng=rng)
+    depths = sorted(o.depth_m for o in out[-1][1].objects)
+    assert len(depths) == 2 and abs(depths[1] - 14.0) < 1.0
