@@ -3,7 +3,8 @@
 Per frame: the moving points -> boxes (mode depth, size prior over f/Z, RANSAC, re-applied to the
 outliers) -> a dense mask grown from each box's points through depth-consistent pixels, kept off
 the ground (the plane fitted to the disparity map, ``objects.ground``, and a vertical-gradient
-test); its bounding box and the points not left on the ground become the object's box -> tracks
+test); its bounding box and the points not left on the ground become the object's box; a
+detection whose points lie on a nearer one's contour is a ghost of it and is dropped -> tracks
 (IDs, Kalman position/velocity relative to the ground, approaching, time to contact; adjacent
 tracks at one depth that move together are reported as one object) -> urgency ranking;
 ``nearest`` is the most urgent object's id.
