@@ -195,15 +195,18 @@ class ObjectTracker:
                       if dets[k].depth_m - dets[j].depth_m >= 2 * p.object_depth_extent_m]
             if not behind:
                 continue
+            # the nearer mask widened by the radius, over its window grown by the radius only
             x0, y0 = max(0, windows[j][0] - r), max(0, windows[j][1] - r)
             x1, y1 = min(w, windows[j][2] + r), min(h, windows[j][3] + r)
-            near = np.zeros((h, w), bool)  # the nearer mask, widened by the radius
-            near[y0:y1, x0:x1] = cv2.dilate((labels[y0:y1, x0:x1] == j + 1).astype(np.uint8), disk) > 0
+            near = cv2.dilate((labels[y0:y1, x0:x1] == j + 1).astype(np.uint8), disk) > 0
             for k in behind:
                 if k in drop:
                     continue
                 si = np.rint(seeds_of[k]).astype(np.int64)
-                on = near[np.clip(si[:, 1], 0, h - 1), np.clip(si[:, 0], 0, w - 1)]
+                xi, yi = np.clip(si[:, 0], 0, w - 1) - x0, np.clip(si[:, 1], 0, h - 1) - y0
+                inside = (xi >= 0) & (xi < x1 - x0) & (yi >= 0) & (yi < y1 - y0)
+                on = np.zeros(len(si), bool)
+                on[inside] = near[yi[inside], xi[inside]]
                 if float(on.mean()) >= p.contour_max_frac:
                     drop.add(k)
         if not drop:
@@ -211,7 +214,9 @@ class ObjectTracker:
         keep = [k for k in range(len(dets)) if k not in drop]
         lut = np.zeros(len(dets) + 1, np.uint16)
         lut[np.array(keep) + 1] = np.arange(1, len(keep) + 1)
-        return [dets[k] for k in keep], lut[labels]
+        x0, y0, x1, y1 = self._span(windows)  # labels are 0 outside the windows
+        labels[y0:y1, x0:x1] = lut[labels[y0:y1, x0:x1]]
+        return [dets[k] for k in keep], labels
 
     @staticmethod
     def _box_seeds(seeds: np.ndarray, labels: np.ndarray, label: int, ground: np.ndarray | None,

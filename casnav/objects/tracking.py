@@ -311,8 +311,8 @@ class MultiObjectTracker:
                 kept.append(tr)
                 continue
             host.report_box = union
-            extra = () if tr.det_index is None else (tr.det_index,)
-            host.part_det_indices = host.part_det_indices + extra + tr.part_det_indices
+            if tr.det_index is not None:  # tr itself hosts nothing: hosts are kept, tr is not
+                host.part_det_indices = host.part_det_indices + (tr.det_index,)
         return [tr for tr in tracks if any(tr is k for k in kept)]
 
     @staticmethod
