@@ -135,6 +135,17 @@ class MotionParams:
 
     # ---------------------------------------------------------------- temporal evidence (per-track log-odds)
     prior_moving: float = 0.05         # prior probability that a new track moves independently
+    neighbour_prior_moving: float = 0.5  # ... when born beside a track flagged moving (evidence.birth_priors);
+                                       # = prior_moving: off. e2e F1 / nearest hit / false alarms per min against
+                                       # off, 320x240 seeds 101+102, 103+104, 105+106: 0.778 / 0.661 / 9.6 ->
+                                       # 0.786 / 0.675 / 9.6, 0.842 / 0.745 / 8.6 -> 0.847 / 0.752 / 12.9,
+                                       # 0.835 / 0.741 / 18.2 -> 0.841 / 0.751 / 16.1; 640x400 101+102 0.876 / 0.811 /
+                                       # 12.9 -> 0.877 / 0.815 / 13.9, 105+106 0.896 / 0.817 / 9.6 -> 0.903 / 0.824 /
+                                       # 11.8; static-scene events unchanged. 0.3: 0.785 / 0.832 on 101+102 / 105+106;
+                                       # 0.7: 0.787 but 15.0 false alarms per min on 101+102
+    neighbour_radius_m: float = 0.5    # "beside": within this distance at the moving track's depth (f·R/Z px), m
+                                       # (1.0: 0.792 / 0.840 on 101+102 / 105+106, false alarms 11.8 / 19.3 per min)
+    neighbour_disparity_sigmas: float = 3.0  # ... and at its disparity, within this many of the two points' combined sigma
     moving_sigma_ratio: float = 3.0    # an independent mover's residual spread, in units of the static sigma
                                        # (2.0 / 2.5: e2e F1 0.781 -> 0.754 / 0.777, false alarms 9.6 -> 16.1 / 11.8 per min)
     max_frame_evidence: float = 2.0    # clip of one frame's log-likelihood ratio (one frame cannot raise a point)
@@ -159,6 +170,9 @@ class MotionParams:
             raise ValueError(f"MotionParams.either_side_max_window_mrad must be >= 0, got {self.either_side_max_window_mrad}")
         if not 0.0 < self.min_prob < self.prior_moving < self.max_prob < 1.0:
             raise ValueError("MotionParams needs 0 < min_prob < prior_moving < max_prob < 1")
+        if not self.min_prob <= self.neighbour_prior_moving <= self.max_prob:
+            raise ValueError(f"MotionParams.neighbour_prior_moving must be within [min_prob, max_prob] = "
+                             f"[{self.min_prob}, {self.max_prob}], got {self.neighbour_prior_moving}")
         ranges = (  # (value, lowest allowed, strictly above it) for counts, sizes and sigmas
             ("max_tracks", 0, False), ("corner_block_px", 1, False), ("lk_window_px", 3, False),
             ("lk_levels", 0, False), ("lk_max_iterations", 1, False), ("lk_epsilon_px", 0.0, True),
@@ -170,6 +184,7 @@ class MotionParams:
             ("max_samples", 1, False), ("min_samples", 1, False), ("em_iterations", 1, False),
             ("min_points", 4, False), ("refine_iterations", 0, False), ("refine_max_change_m", 0.0, True),
             ("refine_max_points", 3, False), ("min_depth_m", 0.0, True),
+            ("neighbour_radius_m", 0.0, False), ("neighbour_disparity_sigmas", 0.0, False),
             ("moving_sigma_ratio", 1.0, True), ("max_frame_evidence", 0.0, True), ("min_track_frames", 1, False),
         )
         for name, low, strict in ranges:

@@ -46,7 +46,7 @@ from casnav.errors import CasnavError
 from casnav.motion import _mlesac_kernels as K
 from casnav.motion import _klt_kernels as KK
 from casnav.motion.egomotion import StereoGeometry, fit_stereo_motion, invert, refine_stereo_motion, to_matrix
-from casnav.motion.evidence import TrackEvidence
+from casnav.motion.evidence import TrackEvidence, birth_priors
 from casnav.motion.klt import KLTTracker, on_depth_edge, sample_disparity
 from casnav.motion.mlesac import fit_homography
 from casnav.motion.params import MotionParams
@@ -182,7 +182,9 @@ class MotionTracker:
             fit = self._judge_stereo()
         else:
             fit = self._judge_homography()
-        prob = self.evidence.update(win.ids, fit.r2, fit.dof)
+        prior = birth_priors(cur, d, win.sigma_disparity_px[:, -1], self.evidence.known_probabilities(win.ids),
+                             self.rig.f_px, self.geom.fB, p)
+        prob = self.evidence.update(win.ids, fit.r2, fit.dof, prior)
         moving = self.evidence.is_moving(prob)
         self.klt.set_focus(cur[prob > p.focus_prob])
         with np.errstate(divide="ignore", invalid="ignore"):
