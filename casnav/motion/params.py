@@ -36,8 +36,15 @@ class MotionParams:
                                        # on seeds 101+102 / 103+104 / 105+106, recall lower on all three)
     lk_max_iterations: int = 10        # LK iterations per level
     lk_epsilon_px: float = 0.01        # LK convergence threshold, px
+                                       # (0.03 / 0.05: 13 / 19 % less LK time, points within 0.002 / 0.004 px (median);
+                                       # 0.03: F1 0.786 / 0.847 / 0.841 -> 0.792 / 0.844 / 0.849 at 320x240 on 101-106,
+                                       # but 0.922 / 0.903 -> 0.911 / 0.890 on 103-106 at 640x400; 0.05: 0.829 on 103+104)
     fb_max_error_px: float = 0.5       # forward–backward check: max round-trip error, px
-                                       # (0.7 / 1.0: e2e recall 0.632 -> 0.655 / 0.662 but false alarms 13.9 -> 20.4 / 21.4 per min)
+                                       # (0.7 / 1.0: e2e recall 0.632 -> 0.655 / 0.662 but false alarms 13.9 -> 20.4 / 21.4 per min;
+                                       # 1.0 / 0.7 only for tracks flagged moving, so that a walking person's corners live
+                                       # longer: F1 0.786 / 0.841 -> 0.802 / 0.845 and 0.795 / 0.822 on 101+102 / 105+106,
+                                       # the crossings' hits 32 + 42 -> 46 + 47 (1.0), but 4 / 1 new false-alarm events on the
+                                       # static walks of 101 and 102: a static point falsely flagged also lives longer)
     # (a second opinion on each new track's first step, against periodic texture: LK again over 1 level from where
     # the established tracks' median motion puts it, taking that match (or dropping the track) when it lands
     # >= fb_max_error_px away with a smaller patch difference. It removed the static-walk false alarm of seed 102
@@ -63,7 +70,12 @@ class MotionParams:
                                        # 0.782 -> 0.734 / 0.700: dense corners also grow around static points briefly
                                        # judged moving, and a mover's contour tracks with the background's depth make
                                        # a second object behind it; kept to pixels at the focus point's disparity over
-                                       # the whole LK window: recall 0.683, 24.6 per min, F1 0.739)
+                                       # the whole LK window: recall 0.683, 24.6 per min, F1 0.739. Session 13, with the
+                                       # ghost filter of the objects stage: 30 per frame around points above 0.5: F1 0.778 /
+                                       # 0.835 -> 0.785 / 0.829 on 101+102 / 105+106, false alarms 9.6 -> 32.1 per min and 6
+                                       # events on the static walk of 102; 30 per frame inside the masks of this frame's
+                                       # detections (eroded by 2 px) instead: 0.784 / 0.829, 16.1 / 16.1 per min, and with
+                                       # neighbour_prior_moving 0.781 against 0.786 without it on 101+102)
 
     # ---------------------------------------------------------------- depth sampling
     min_confidence: float = 0.0        # DepthMap.confidence below this = no depth
@@ -140,12 +152,16 @@ class MotionParams:
                                        # off, 320x240 seeds 101+102, 103+104, 105+106: 0.778 / 0.661 / 9.6 ->
                                        # 0.786 / 0.675 / 9.6, 0.842 / 0.745 / 8.6 -> 0.847 / 0.752 / 12.9,
                                        # 0.835 / 0.741 / 18.2 -> 0.841 / 0.751 / 16.1; 640x400 101+102 0.876 / 0.811 /
-                                       # 12.9 -> 0.877 / 0.815 / 13.9, 105+106 0.896 / 0.817 / 9.6 -> 0.903 / 0.824 /
-                                       # 11.8; static-scene events unchanged. 0.3: 0.785 / 0.832 on 101+102 / 105+106;
+                                       # 12.9 -> 0.877 / 0.815 / 13.9, 103+104 0.908 / 0.847 / 8.6 -> 0.922 / 0.863 / 5.4,
+                                       # 105+106 0.896 / 0.817 / 9.6 -> 0.903 / 0.824 / 11.8; static-scene events unchanged
+                                       # at 320x240, one more at 640x400 (the static walk of 103: a static object at 3.5 m leaving
+                                       # the image at the right, 3 frames). 0.3: 0.785 / 0.832 on 101+102 / 105+106;
                                        # 0.7: 0.787 but 15.0 false alarms per min on 101+102
     neighbour_radius_m: float = 0.5    # "beside": within this distance at the moving track's depth (f·R/Z px), m
                                        # (1.0: 0.792 / 0.840 on 101+102 / 105+106, false alarms 11.8 / 19.3 per min)
     neighbour_disparity_sigmas: float = 3.0  # ... and at its disparity, within this many of the two points' combined sigma
+                                       # (only neighbours above 0.9 instead of above moving_threshold: F1 0.787 / 0.849 / 0.839
+                                       # on 101-106, 0.917 on 640x400 103+104, and the static walk event of 103 there stays)
     moving_sigma_ratio: float = 3.0    # an independent mover's residual spread, in units of the static sigma
                                        # (2.0 / 2.5: e2e F1 0.781 -> 0.754 / 0.777, false alarms 9.6 -> 16.1 / 11.8 per min)
     max_frame_evidence: float = 2.0    # clip of one frame's log-likelihood ratio (one frame cannot raise a point)
