@@ -202,6 +202,12 @@ class ObjectParams:
     min_velocity_hits: int = 3            # measurements before a velocity is reported
     static_speed_mps: float = 0.4         # not reported while its ground speed is below this:
                                           # speed + static_sigmas * sigma_speed < static_speed_mps
+    # (not reporting a track whose ground velocity along the fitted ground plane's normal exceeds
+    # 2 m/s by 1 sigma -- street movers are ground-bound, and most static-walk false alarms had
+    # 2.7-5.5 m/s vertical speeds, tracks sliding along posts: F1 0.786 / 0.841 -> 0.784 / 0.834 on
+    # seeds 101+102 / 105+106; with a looser forward-backward check for tracks flagged moving
+    # (motion params) 0.808 / 0.845 / 0.840 on 101-106 at 320x240, but 19.3 false alarms per min on
+    # 103+104, a new static-walk event on 104, and 0.877 -> 0.872 at 640x400 on 101+102: not kept)
     static_sigmas: float = 0.0            # margin of that test in sigmas (0 = the point estimate;
                                           # > 0 reports uncertain slow objects too; -0.5 / -1, i.e.
                                           # only significantly moving: recall 0.61 -> 0.59 / 0.55)
