@@ -88,17 +88,20 @@ class TrackEvidence:
         self._ids = np.zeros(0, np.int64)
         self._L = np.zeros(0, np.float64)
 
-    def known_probabilities(self, track_ids: np.ndarray) -> np.ndarray:
-        """(N,) float64 moving probability of each id after the last update; NaN for ids it does not know."""
-        track_ids = np.asarray(track_ids, np.int64)
+    def _known_log_odds(self, track_ids: np.ndarray) -> np.ndarray:
+        """(N,) float64 log-odds of each id after the last update; NaN for ids it does not know."""
         out = np.full(track_ids.size, np.nan)
         if self._ids.size and track_ids.size:
             order = np.argsort(self._ids)
             sid = self._ids[order]
             pos = np.clip(np.searchsorted(sid, track_ids), 0, sid.size - 1)
             known = sid[pos] == track_ids
-            out[known] = 1.0 / (1.0 + np.exp(-self._L[order][pos[known]]))
+            out[known] = self._L[order][pos[known]]
         return out
+
+    def known_probabilities(self, track_ids: np.ndarray) -> np.ndarray:
+        """(N,) float64 moving probability of each id after the last update; NaN for ids it does not know."""
+        return 1.0 / (1.0 + np.exp(-self._known_log_odds(np.asarray(track_ids, np.int64))))
 
     def update(self, track_ids: np.ndarray, r2: np.ndarray, dof: np.ndarray,
                prior: np.ndarray | None = None) -> np.ndarray:
@@ -110,17 +113,13 @@ class TrackEvidence:
         """
         p = self.p
         track_ids = np.asarray(track_ids, np.int64)
+        L = self._known_log_odds(track_ids)
+        new = np.isnan(L)
         if prior is None:
-            L = np.full(track_ids.size, _logit(p.prior_moving))
+            L[new] = _logit(p.prior_moving)
         else:
-            pr = np.clip(np.asarray(prior, np.float64), p.min_prob, p.max_prob)
-            L = np.log(pr / (1.0 - pr))
-        if self._ids.size and track_ids.size:
-            order = np.argsort(self._ids)
-            sid = self._ids[order]
-            pos = np.clip(np.searchsorted(sid, track_ids), 0, sid.size - 1)
-            known = sid[pos] == track_ids
-            L[known] = self._L[order][pos[known]]
+            pr = np.clip(np.asarray(prior, np.float64)[new], p.min_prob, p.max_prob)
+            L[new] = np.log(pr / (1.0 - pr))
         L = L + frame_log_likelihood_ratio(r2, dof, p.moving_sigma_ratio, p.max_frame_evidence)
         L = np.clip(L, _logit(p.min_prob), _logit(p.max_prob))
         self._ids = track_ids.copy()
