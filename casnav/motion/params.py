@@ -60,7 +60,11 @@ class MotionParams:
                                        # its tracks far faster, ~19 % per frame for a crossing person, all to the
                                        # forward-backward check: F1 0.782 -> 0.798 on seeds 101+102 but 0.834 -> 0.837 on
                                        # 103+104, the crossings better and the far car worse on all four; within the
-                                       # spread between seed pairs, not kept)
+                                       # spread between seed pairs, not kept; session 13, only around lost tracks that were
+                                       # flagged moving, 2 corners each: F1 0.786 / 0.841 -> 0.793 / 0.837 on 101+102 /
+                                       # 105+106 with the lost tracks counting as moving neighbours for
+                                       # neighbour_prior_moving, 0.788 / 0.831 without; the crossings better, false alarms
+                                       # 9.6 / 16.1 -> 19.3 / 22.5 and 15.0 / 24.6 per min)
     focus_prob: float = 0.5            # tracks with moving_prob above this are focus points: corners are added densely around them
     focus_radius_px: float = 20.0      # radius around a focus point where denser corners are detected, px
     focus_min_distance_px: float = 3.0  # corner spacing (and "already tracked" radius) there, px
