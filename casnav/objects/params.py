@@ -148,6 +148,15 @@ class ObjectParams:
     gate_sigmas: float = 4.0              # association gate: Mahalanobis distance of the measured
                                           # centre from the predicted one (3-D, in sigmas; 6: F1
                                           # 0.735 -> 0.736 but static_walk false alarms 0 -> 15/min)
+                                          # (session 13: a tentative track failing only this gate restarted
+                                          # at the detection, keeping its id and hits -- on a crossing
+                                          # person at 640x400 whose mask's median depth jumped 0.5-1.3 m
+                                          # between frames, the 2-hit velocity missed every third frame for
+                                          # 1.5 s: F1 0.877 / 0.903 -> 0.876 / 0.900 at 640x400 on 101+102 /
+                                          # 105+106, that crossing 37 -> 44 hits but 12 more false positives
+                                          # on cyclist_away s102; reporting a restarted track only once its
+                                          # new velocity is known: 0.877, false alarms 13.9 -> 16.1 per min;
+                                          # 320x240 101+102 unchanged)
     min_hits: int = 3                     # detections needed before a track is reported (2: recall
                                           # 0.617 -> 0.655 but static_walk false alarms 0 -> 15, 45/min;
                                           # 2 for detections of >= 10 points only: F1 +0.001, FA +3/min;
