@@ -20,9 +20,9 @@ beside a track flagged moving in the last update (``birth_priors``): within
 ``neighbour_disparity_sigmas`` of the two points' combined sigma). A mover's corners live only a
 few frames (a walking person's fail the forward-backward check at ~20-30 % per frame), so its new
 corners must not each start from the prior of a random point of the street: beside a mover,
-independent motion is far likelier. The prior never decides alone -- a new track is judged only
-from its second frame, and one frame's evidence is clipped (a neighbour prior of 0.5 needs one
-frame of positive evidence, as a track at 0.95 would).
+independent motion is far likelier. The prior never decides alone: a new track is judged only
+from its second frame, and one frame's evidence is clipped. From 0.5, one frame of positive
+evidence flags it and one static frame releases it; from 0.05 flagging takes two frames.
 """
 
 from __future__ import annotations
