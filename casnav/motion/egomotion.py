@@ -166,12 +166,33 @@ def compose(T_ab: np.ndarray, T_bc: np.ndarray) -> np.ndarray:
     return T_bc @ T_ab
 
 
+def nearest_rotation(R: np.ndarray) -> np.ndarray:
+    """(3, 3) float64 rotation nearest to R (Frobenius norm: the polar factor U Vᵀ of its SVD,
+    det +1). Poses are chained from fitted motions frame after frame and inverted by transposing
+    their rotation (``invert``); without this projection the chains' rounding error is amplified
+    round after round until the poses overflow (a looping clip with dropped frames did so within
+    ~200 frames: singular values 1.000006 after 100 frames, 46 after 207)."""
+    U, _, Vt = np.linalg.svd(np.asarray(R, np.float64))
+    if np.linalg.det(U @ Vt) < 0:
+        U[:, -1] = -U[:, -1]
+    return U @ Vt
+
+
 def to_matrix(R: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(4, 4) homogeneous transform of X' = R X + t."""
+    """(4, 4) homogeneous transform of X' = R X + t, R projected onto the rotations
+    (``nearest_rotation``)."""
     T = np.eye(4)
-    T[:3, :3] = R
+    T[:3, :3] = nearest_rotation(R)
     T[:3, 3] = t
     return T
+
+
+def rigid(T: np.ndarray) -> np.ndarray:
+    """(4, 4) copy of a transform with its rotation block projected onto the rotations; NaN stays NaN."""
+    out = np.array(T, np.float64)
+    if np.isfinite(out[:3, :3]).all():
+        out[:3, :3] = nearest_rotation(out[:3, :3])
+    return out
 
 
 def invert(T: np.ndarray) -> np.ndarray:

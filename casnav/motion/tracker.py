@@ -45,7 +45,7 @@ import numpy as np
 from casnav.errors import CasnavError
 from casnav.motion import _mlesac_kernels as K
 from casnav.motion import _klt_kernels as KK
-from casnav.motion.egomotion import StereoGeometry, fit_stereo_motion, invert, refine_stereo_motion, to_matrix
+from casnav.motion.egomotion import StereoGeometry, fit_stereo_motion, invert, refine_stereo_motion, rigid, to_matrix
 from casnav.motion.evidence import TrackEvidence, birth_priors
 from casnav.motion.klt import KLTTracker, on_depth_edge, sample_disparity
 from casnav.motion.mlesac import fit_homography
@@ -254,7 +254,7 @@ class MotionTracker:
             fitted = to_matrix(R, t)
             self._background = np.ones(len(sel), bool)  # tracks the fit did not call outliers
             self._background[np.flatnonzero(sel)] = res.inliers
-            win.pose[-1] = fitted @ win.pose[c0]
+            win.pose[-1] = rigid(fitted @ win.pose[c0])
             self._cur_from[c0] = fitted
             self._fit_column = c0
             if p.refine_references and c0 < W - 2 and np.isfinite(win.pose[-2, 0, 0]):
@@ -266,7 +266,7 @@ class MotionTracker:
                 step = self._refined(W - 2, guess)
                 if step is not None:
                     self._cur_from[W - 2] = step
-                    win.pose[-1] = step @ win.pose[-2]
+                    win.pose[-1] = rigid(step @ win.pose[-2])
                 self._last_step = step
             break
         else:

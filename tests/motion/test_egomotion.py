@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -90,3 +91,20 @@ def test_too_few_points():
     with pytest.raises(ValueError, match=">= 3"):
         fit_stereo_motion(np.ones((2, 3)), np.ones((2, 3)), np.ones(2), np.ones(2), GEOM, 0.5,
                           np.random.default_rng(0))
+
+
+def test_nearest_rotation_and_rigid_project_onto_the_rotations():
+    from casnav.motion.egomotion import nearest_rotation, rigid
+
+    rng = np.random.default_rng(5)
+    R = cv2.Rodrigues(np.array([0.1, -0.2, 0.3]))[0]
+    noisy = R + rng.normal(0, 1e-4, (3, 3))
+    Q = nearest_rotation(noisy)
+    assert np.abs(Q @ Q.T - np.eye(3)).max() < 1e-12 and np.linalg.det(Q) > 0
+    assert np.abs(Q - R).max() < 1e-3
+    assert np.linalg.det(nearest_rotation(np.diag([1.0, 1.0, -1.0]))) > 0  # never a reflection
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = 1.01 * R, (1.0, 2.0, 3.0)
+    Tr = rigid(T)
+    assert np.abs(Tr[:3, :3] - R).max() < 1e-12 and (Tr[:3, 3] == T[:3, 3]).all() and (Tr[3] == T[3]).all()
+    assert np.isnan(rigid(np.full((4, 4), np.nan))).all()

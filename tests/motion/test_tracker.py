@@ -145,3 +145,26 @@ def test_depth_map_of_the_wrong_size_is_a_clear_error():
 def test_motion_params_refuse_unusable_values_by_name(field, value):
     with pytest.raises(ValueError, match=f"MotionParams.{field} must be"):
         MotionParams(**{field: value})
+
+
+def test_poses_stay_rigid_over_a_long_stream_with_cuts_and_dropped_frames():
+    """A clip looped with frames skipped (a scene cut at every loop, uneven steps): the poses
+    chained from fit to fit keep rotations within rounding of orthonormal and stay finite. With
+    rotations inverted by transposing, their rounding error used to be amplified round after
+    round until they overflowed (singular values 46 after ~200 frames of such a stream)."""
+    frames = [(g, d) for g, d, _ in two_planes_and_a_mover(4, 14, MOVER_PX, CAM_TX)]
+    mt = MotionTracker(RIG, MotionParams(max_tracks=200), seed=0)
+    rng = np.random.default_rng(0)
+    k, t_s, worst = 0, 0.0, 0.0
+    for _ in range(400):
+        k = (k + int(rng.integers(1, 5))) % len(frames)
+        t_s += float(rng.integers(1, 5)) / 15
+        gray, depth = frames[k]
+        mt.track(gray, t_s)
+        mt.classify(depth)
+        pose = mt.window.pose[-1]
+        if np.isfinite(pose).all():
+            R = pose[:3, :3]
+            worst = max(worst, float(np.abs(R @ R.T - np.eye(3)).max()))
+            assert np.abs(pose[:3, 3]).max() < 1e3
+    assert worst < 1e-9
