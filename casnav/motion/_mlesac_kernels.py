@@ -308,6 +308,36 @@ def exp_so3(w0, w1, w2):
 
 
 @njit(nogil=True, cache=True)
+def polar_rotation(R, tol, max_steps, near):
+    """(3, 3) polar factor of a near-rotation R by Newton–Schulz steps X ← X − X (XᵀX − I)/2,
+    and whether it converged: max |XᵀX − I| <= tol within max_steps, starting below ``near``
+    (where the iteration converges quadratically), with det X > 0. Not converged: R is returned
+    as given and the caller takes another route."""
+    X = R.copy()
+    E = np.empty((3, 3))
+    for _ in range(max_steps + 1):
+        err = 0.0
+        for i in range(3):
+            for j in range(3):
+                e = X[0, i] * X[0, j] + X[1, i] * X[1, j] + X[2, i] * X[2, j] - (1.0 if i == j else 0.0)
+                E[i, j] = e
+                err = max(err, abs(e))
+        if err <= tol:
+            det = (X[0, 0] * (X[1, 1] * X[2, 2] - X[1, 2] * X[2, 1])
+                   - X[0, 1] * (X[1, 0] * X[2, 2] - X[1, 2] * X[2, 0])
+                   + X[0, 2] * (X[1, 0] * X[2, 1] - X[1, 1] * X[2, 0]))
+            return (X, True) if det > 0.0 else (R.copy(), False)
+        if not err < near:
+            break
+        Y = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                Y[i, j] = X[i, j] - 0.5 * (X[i, 0] * E[0, j] + X[i, 1] * E[1, j] + X[i, 2] * E[2, j])
+        X = Y
+    return R.copy(), False
+
+
+@njit(nogil=True, cache=True)
 def perturb_motion(R, t, d):
     """Left perturbation of X1 = R X0 + t by d (6,): X1 = exp([d0:3]) (R X0 + t) + d3:6."""
     dR = exp_so3(d[0], d[1], d[2])

@@ -166,13 +166,26 @@ def compose(T_ab: np.ndarray, T_bc: np.ndarray) -> np.ndarray:
     return T_bc @ T_ab
 
 
+POLAR_TOL = 1e-14        # nearest_rotation: max |RᵀR − I| at which R counts as a rotation
+POLAR_MAX_STEPS = 6      # Newton–Schulz steps before falling back to the SVD
+POLAR_NEAR = 0.25        # max |RᵀR − I| below which the Newton–Schulz iteration is used (it converges there)
+
+
 def nearest_rotation(R: np.ndarray) -> np.ndarray:
-    """(3, 3) float64 rotation nearest to R (Frobenius norm: the polar factor U Vᵀ of its SVD,
-    det +1). Poses are chained from fitted motions frame after frame and inverted by transposing
-    their rotation (``invert``); without this projection the chains' rounding error is amplified
-    round after round until the poses overflow (a looping clip with dropped frames did so within
-    ~200 frames: singular values 1.000006 after 100 frames, 46 after 207)."""
-    U, _, Vt = np.linalg.svd(np.asarray(R, np.float64))
+    """(3, 3) float64 rotation nearest to R (Frobenius norm: its polar factor, det +1). Poses are
+    chained from fitted motions frame after frame and inverted by transposing their rotation
+    (``invert``); without this projection the chains' rounding error is amplified round after
+    round until the poses overflow (a looping clip with dropped frames did so within ~200
+    frames: singular values 1.000006 after 100 frames, 46 after 207). The matrices met here are
+    rotations up to rounding, for which Newton–Schulz steps give the polar factor in well under a
+    microsecond (``K.polar_rotation``); an SVD (~30 µs) handles anything else."""
+    R = np.ascontiguousarray(R, np.float64)
+    if not np.isfinite(R).all():
+        return R.copy()  # NaN (no motion known) stays NaN
+    X, ok = K.polar_rotation(R, POLAR_TOL, POLAR_MAX_STEPS, POLAR_NEAR)
+    if ok:
+        return X
+    U, _, Vt = np.linalg.svd(R)
     if np.linalg.det(U @ Vt) < 0:
         U[:, -1] = -U[:, -1]
     return U @ Vt

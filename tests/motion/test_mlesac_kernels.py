@@ -321,3 +321,30 @@ def test_judge_tracks_matches_per_track_reference(rng):
         np.testing.assert_array_equal(got[1], want[1])
         np.testing.assert_allclose(got[0], want[0], rtol=1e-12)
         assert np.isfinite(got[0]).sum() > n // 3  # the case mix judges many tracks
+
+
+def _polar_reference(R):
+    """The polar factor by SVD: the orthogonal matrix nearest to R."""
+    U, _, Vt = np.linalg.svd(R)
+    return U @ Vt
+
+
+def test_polar_rotation_equals_the_svd_polar_factor_on_near_rotations():
+    rng = np.random.default_rng(11)
+    for scale in (0.0, 1e-15, 1e-9, 1e-4, 1e-2):
+        for _ in range(20):
+            w = rng.normal(0, 1, 3)
+            Rt = K.exp_so3(w[0], w[1], w[2])
+            R = Rt + rng.normal(0, scale, (3, 3))
+            X, ok = K.polar_rotation(R, 1e-14, 6, 0.25)
+            assert ok
+            assert np.abs(X - _polar_reference(R)).max() < 1e-12
+            assert np.abs(X.T @ X - np.eye(3)).max() <= 1e-14
+
+
+def test_polar_rotation_declines_reflections_and_far_matrices():
+    X, ok = K.polar_rotation(np.diag([1.0, 1.0, -1.0]), 1e-14, 6, 0.25)
+    assert not ok and (X == np.diag([1.0, 1.0, -1.0])).all()
+    M = np.array([[2.0, 0.3, 0.0], [0.0, 0.5, 0.0], [0.1, 0.0, 1.0]])
+    X, ok = K.polar_rotation(M, 1e-14, 6, 0.25)
+    assert not ok and (X == M).all()
