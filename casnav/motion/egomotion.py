@@ -177,8 +177,8 @@ def nearest_rotation(R: np.ndarray) -> np.ndarray:
     (``invert``); without this projection the chains' rounding error is amplified round after
     round until the poses overflow (a looping clip with dropped frames did so within ~200
     frames: singular values 1.000006 after 100 frames, 46 after 207). The matrices met here are
-    rotations up to rounding, for which Newton–Schulz steps give the polar factor in well under a
-    microsecond (``K.polar_rotation``); an SVD (~30 µs) handles anything else."""
+    rotations up to rounding, for which Newton–Schulz steps give the polar factor in ~2 µs per
+    call from Python (``K.polar_rotation``); an SVD (~30 µs in the stage) handles anything else."""
     R = np.ascontiguousarray(R, np.float64)
     if not np.isfinite(R).all():
         return R.copy()  # NaN (no motion known) stays NaN
