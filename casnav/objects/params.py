@@ -157,6 +157,21 @@ class ObjectParams:
                                           # on cyclist_away s102; reporting a restarted track only once its
                                           # new velocity is known: 0.877, false alarms 13.9 -> 16.1 per min;
                                           # 320x240 101+102 unchanged)
+    robust_gate_sigmas: float = 8.0       # ... but a detection inside the box and depth gates up to
+                                          # this far is still the track's, as an outlier: its noise
+                                          # inflated by distance / gate_sigmas (a Huber weight), no hit
+                                          # (it keeps a young track alive, confirms nothing); 0 = off.
+                                          # Session 14, F1 / nearest hit / false alarms per min, 640x400:
+                                          # 101+102 0.877 / 0.815 / 13.9 -> 0.877 / 0.832 / 12.9, 103+104
+                                          # 0.922 / 0.863 / 5.4 -> 0.923 / 0.863 / 5.4, 105+106 0.903 /
+                                          # 0.824 / 11.8 -> 0.910 / 0.851 / 10.7 (approaching 0.97 -> 0.98);
+                                          # 320x240: 0.786 / 0.675 / 9.6 -> 0.787 / 0.679 / 11.8, 0.847 /
+                                          # 0.752 / 12.9 -> 0.843 / 0.749 / 12.9, 0.841 / 0.751 / 16.1 ->
+                                          # 0.841 / 0.759 / 16.1; the crossings of 101+102 at 640x400 0.852 /
+                                          # 0.763 -> 0.899 / 0.857, no new static-walk event. Outliers
+                                          # counted as hits (16: as 8): 0.876 at 640x400 (101+102),
+                                          # a static object walked towards reported for 12 frames on
+                                          # cyclist_away s102 and a new static-walk event on s101
     min_hits: int = 3                     # detections needed before a track is reported (2: recall
                                           # 0.617 -> 0.655 but static_walk false alarms 0 -> 15, 45/min;
                                           # 2 for detections of >= 10 points only: F1 +0.001, FA +3/min;
@@ -262,6 +277,9 @@ class ObjectParams:
             (self.ground_seed_sigmas >= 0, "ground_seed_sigmas must be >= 0 (0 = off)"),
             (self.mask_step_disparity_px >= 0, "mask_step_disparity_px must be >= 0 (0 = off)"),
             (self.contour_radius_px >= 0, "contour_radius_px must be >= 0 (0 = off)"),
+            (self.gate_sigmas > 0, "gate_sigmas must be > 0"),
+            (self.robust_gate_sigmas == 0 or self.robust_gate_sigmas >= self.gate_sigmas,
+             "robust_gate_sigmas must be 0 (off) or >= gate_sigmas"),
             (0 < self.contour_max_frac <= 1, "contour_max_frac must be in (0, 1]"),
         )
         require("ObjectParams", checks)

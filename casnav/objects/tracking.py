@@ -15,8 +15,15 @@ estimate nor the ground velocity adds its noise to it. The object is approaching
 rate is below ``-approach_speed_mps``, and its time to contact is range / closing speed.
 
 Association is greedy on box IoU between the predicted and the detected boxes, gated on IoU, on
-the depth ratio and on the Mahalanobis distance of the measured centre from the predicted one (so
-a track cannot jump to another structure, which would fake a velocity). A track is reported once it has ``min_hits`` detections (one noisy frame
+the depth ratio and on the Mahalanobis distance m of the measured centre from the predicted one (so
+a track cannot jump to another structure, which would fake a velocity). The gate is robust: a
+detection beyond ``gate_sigmas`` but within ``robust_gate_sigmas`` (and inside the box and depth
+gates) is still the track's, but as an outlier measurement: its noise is inflated by
+m / ``gate_sigmas``, so it moves the state no more than an innovation at the gate would (a Huber
+weight), and it is no hit: it keeps a track alive without confirming it. A mask's median depth
+jumps with the mask (0.5-1.3 m between frames on a person crossing at 7 m, 640x400, against a
+claimed 0.15 m), and without this a young track died at each jump and restarted from zero hits.
+A track is reported once it has ``min_hits`` detections (one noisy frame
 raises nothing); a reported track coasts on its prediction for ``report_coast`` missed frames and
 is dropped after ``max_missed``; a tentative one is dropped at its first miss. A track whose ground
 speed is below ``static_speed_mps`` (speed + ``static_sigmas``·σ below it) is kept but not
@@ -181,8 +188,17 @@ class MultiObjectTracker:
         r = det.position_m - tr.x[:3]
         return float(math.sqrt(max(float(r @ np.linalg.solve(S, r)), 0.0)))
 
-    def _update(self, tr: Track, det: Detection) -> None:
-        sig = self.measurement_sigma(det.position_m, det.sigma_depth_m)
+    def outlier_scale(self, distance_sigmas: float) -> float:
+        """Factor (>= 1) on the noise of a measurement at Mahalanobis distance
+        ``distance_sigmas``: 1 inside ``gate_sigmas``, distance / ``gate_sigmas`` beyond (the
+        robust gate's outliers; see the module doc)."""
+        return max(1.0, float(distance_sigmas) / self.params.gate_sigmas)
+
+    def _update(self, tr: Track, det: Detection, distance_sigmas: float = 0.0) -> None:
+        """Kalman update of ``tr`` by ``det``, measured ``distance_sigmas`` (``mahalanobis``)
+        from its prediction: beyond ``gate_sigmas`` as an outlier (``outlier_scale``, no hit)."""
+        scale = self.outlier_scale(distance_sigmas)
+        sig = scale * self.measurement_sigma(det.position_m, det.sigma_depth_m)
         H = np.zeros((3, 6))
         H[:, :3] = np.eye(3)
         S = H @ tr.P @ H.T + np.diag(sig ** 2)
@@ -190,13 +206,14 @@ class MultiObjectTracker:
         tr.x = tr.x + K @ (det.position_m - H @ tr.x)
         tr.P = (np.eye(6) - K @ H) @ tr.P
         r, sr = self.measured_range(det)
-        tr.range_x, tr.range_P = _measure_component(tr.range_x, tr.range_P, 0, r, sr ** 2)
+        tr.range_x, tr.range_P = _measure_component(tr.range_x, tr.range_P, 0, r, (scale * sr) ** 2)
         if det.range_rate_mps is not None:  # the looming measurement of the rate itself
             tr.range_x, tr.range_P = _measure_component(tr.range_x, tr.range_P, 1, det.range_rate_mps,
                                                         det.sigma_range_rate_mps ** 2)
         a = self.params.box_smoothing
         tr.box = a * np.asarray(det.box, np.float64) + (1 - a) * tr.box
-        tr.hits += 1
+        if scale == 1.0 or tr.confirmed:  # an outlier keeps a tentative track alive, confirms nothing
+            tr.hits += 1
         tr.missed = 0
         tr.score = 0.5 * tr.score + 0.5 * det.score
         if tr.hits >= self.params.min_hits:
@@ -229,7 +246,8 @@ class MultiObjectTracker:
         for tr in self.tracks:
             self._predict(tr, R, t, dt)
             tr.det_index = None
-        # greedy association on IoU, gated on IoU and depth ratio
+        # greedy association on IoU, gated on IoU, depth ratio and (robustly) Mahalanobis distance
+        gate = max(p.gate_sigmas, p.robust_gate_sigmas)
         pairs = []
         for i, tr in enumerate(self.tracks):
             zt = max(float(tr.x[2]), 1e-3)
@@ -239,17 +257,18 @@ class MultiObjectTracker:
                     continue
                 if abs(math.log(max(det.depth_m, 1e-3) / zt)) > p.max_log_depth_ratio:
                     continue
-                if self.mahalanobis(tr, det) > p.gate_sigmas:
+                m = self.mahalanobis(tr, det)
+                if m > gate:
                     continue
-                pairs.append((iou, i, j))
+                pairs.append((iou, i, j, m))
         pairs.sort(key=lambda x: -x[0])
         used_t, used_d = set(), set()
-        for _, i, j in pairs:
+        for _, i, j, m in pairs:
             if i in used_t or j in used_d:
                 continue
             used_t.add(i)
             used_d.add(j)
-            self._update(self.tracks[i], detections[j])
+            self._update(self.tracks[i], detections[j], m)
             self.tracks[i].det_index = j
         kept = []
         for i, tr in enumerate(self.tracks):

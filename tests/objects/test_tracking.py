@@ -1,3 +1,4 @@
+import pytest
 import numpy as np
 
 from casnav.objects.params import ObjectParams
@@ -75,3 +76,59 @@ def test_slow_walker_ahead_is_rarely_called_approaching_yet_a_sudden_approach_is
         lags.append((np.argmax(f[30:]) + 1) * DT if f[30:].any() else np.inf)
     assert np.median(lags) <= 0.4, lags
     assert np.concatenate(still).mean() < 0.15
+
+
+
+F640, CX640, CY640 = 440.0, 320.0, 200.0  # an OAK-D-like rig at 640x400 (B as above)
+
+
+def _person_at(trk, z):
+    """Detection of a person standing at depth z, straight ahead (640x400 rig)."""
+    h, w = 1.8 * F640 / z, 0.6 * F640 / z
+    box = (CX640 - w / 2, CY640 - h / 2, CX640 + w / 2, CY640 + h / 2)
+    return Detection(box, z, trk.backproject(CX640, CY640, z), z * z * 0.1 / (F640 * B), 1.0)
+
+
+def _jump_run(params, depths_m):
+    """Per frame: the reported ids and (id, hits, z) of every track, for a still person detected
+    at the given depths (static camera)."""
+    trk = MultiObjectTracker(F640, CX640, CY640, B, params)
+    out = []
+    for k, z in enumerate(depths_m):
+        reported = trk.step([_person_at(trk, z)], np.eye(3), np.zeros(3), k * DT)
+        out.append(([tr.id for tr in reported], [(tr.id, tr.hits, float(tr.x[2])) for tr in trk.tracks]))
+    return out
+
+
+def test_a_depth_jump_beyond_the_gate_keeps_a_young_track_alive_without_confirming_it():
+    # a person at 7 m whose mask's median depth jumps to 9 m in the second frame (inside the
+    # depth-ratio gate; the stereo sigma claims 0.15 m), then returns
+    depths = [7.0, 9.0, 7.0, 7.0, 7.0, 7.0]
+    p = ObjectParams()
+    trk = MultiObjectTracker(F640, CX640, CY640, B, p)
+    trk.step([_person_at(trk, 7.0)], np.eye(3), np.zeros(3), 0.0)
+    tr = trk.tracks[0]
+    trk._predict(tr, np.eye(3), np.zeros(3), DT)
+    assert p.gate_sigmas < trk.mahalanobis(tr, _person_at(trk, 9.0)) <= p.robust_gate_sigmas  # (the case)
+
+    robust = _jump_run(p, depths)
+    assert [tracks for _, tracks in robust if len(tracks) != 1] == []
+    assert [t[0][:2] for _, t in robust] == [(1, 1), (1, 1), (1, 2), (1, 3), (1, 4), (1, 5)]
+    assert [ids for ids, _ in robust] == [[], [], [], [1], [1], [1]]  # the outlier is no hit
+    # bounded influence: the down-weighted outlier pulled the estimate less than halfway to it
+    assert 7.0 < robust[1][1][0][2] < 8.0
+
+    plain = _jump_run(ObjectParams(robust_gate_sigmas=0.0), depths)
+    assert [t[0][0] for _, t in plain] == [1, 2, 3, 3, 3, 3]  # dropped and restarted at the jump, and back
+    assert plain[1][1][0][2] == 9.0 and [ids for ids, _ in plain][3] == []
+
+
+def test_a_detection_beyond_the_robust_gate_starts_a_new_track():
+    out = _jump_run(ObjectParams(robust_gate_sigmas=6.0), [7.0, 9.5, 9.5])  # ~7 sigmas off
+    assert [t[0][0] for _, t in out] == [1, 2, 2]
+
+
+def test_robust_gate_parameter_is_checked():
+    with pytest.raises(ValueError, match="robust_gate_sigmas"):
+        ObjectParams(gate_sigmas=4.0, robust_gate_sigmas=3.0)
+    ObjectParams(robust_gate_sigmas=0.0)  # off
