@@ -19,7 +19,9 @@ class MotionParams:
     # ---------------------------------------------------------------- background model
     model: str = "stereo6dof"          # "stereo6dof" (R, t from stereo depth) or "homography" (paper)
     window_frames: int = 6             # frames in the sliding trajectory window (model fitted first→last)
-                                       # (e2e sim 101+102: 4 -> recall 0.61→0.43; 8 / 10 -> false alarms 15→34 / 45 per min)
+                                       # (e2e sim 101+102: 4 -> recall 0.61→0.43; 8 / 10 -> false alarms 15→34 / 45 per min;
+                                       # session 14, 8 again after the pose-chain fix, 320x240 101-106: F1 0.786 / 0.847 /
+                                       # 0.841 -> 0.794 / 0.848 / 0.816, static-walk false-alarm events 1 -> 4; 7: 0.789 on 101+102)
 
     # ---------------------------------------------------------------- KLT tracks
     max_tracks: int = 500              # upper bound on simultaneously tracked points
