@@ -18,10 +18,24 @@ EDGE_MODES = ("skip", "contour")
 class MotionParams:
     # ---------------------------------------------------------------- background model
     model: str = "stereo6dof"          # "stereo6dof" (R, t from stereo depth) or "homography" (paper)
-    window_frames: int = 6             # frames in the sliding trajectory window (model fitted first→last)
+    window_frames: int = 10            # frames in the sliding trajectory window (model fitted first→last)
+                                       # (until session 14: 6 for all points; see near_window_frames)
                                        # (e2e sim 101+102: 4 -> recall 0.61→0.43; 8 / 10 -> false alarms 15→34 / 45 per min;
                                        # session 14, 8 again after the pose-chain fix, 320x240 101-106: F1 0.786 / 0.847 /
                                        # 0.841 -> 0.794 / 0.848 / 0.816, static-walk false-alarm events 1 -> 4; 7: 0.789 on 101+102)
+    near_window_frames: int = 6        # ... but a point whose disparity is not below far_disparity_px is judged from one of
+                                       # its last this many frames only (0, or window_frames or more: the whole window for all)
+    far_disparity_px: float = 1.1      # "far": disparity below this, px -- where one point's depth is uncertain by more than
+                                       # ~14 % (σ_d 0.15 px), 15 m on the 320x240 sim rig, 30 m at 640x400. Session 14, against 6
+                                       # frames for all (F1 / nearest hit / false alarms per min): 320x240 101+102 0.787 / 0.679 /
+                                       # 11.8 -> 0.794 / 0.677 / 8.6, 103+104 0.843 / 0.749 / 12.9 -> 0.866 / 0.797 / 11.8, 105+106
+                                       # 0.841 / 0.759 / 16.1 -> 0.846 / 0.763 / 19.3 (the approaching cars gain most: 0.487 ->
+                                       # 0.667 on s101); 640x400 101+102 0.877 / 0.832 / 12.9 -> 0.888 / 0.842 / 10.7, 103+104
+                                       # 0.923 / 0.863 / 5.4 -> 0.926 / 0.866 / 4.3, 105+106 0.910 / 0.851 / 10.7 -> 0.906 / 0.851 /
+                                       # 12.9; no new static-walk event; cost x1.04 / x1.05 of the stage (411 / 500 tracks,
+                                       # interleaved in one process; x1.07 / x1.13 with a refit for every column). Far = beyond
+                                       # 10 m (metric): 0.798 / 0.839 on 320x240 101+102 / 105+106; beyond 15 m at 640x400 (2.2
+                                       # px): 0.891 on 105+106 with 20.4 false alarms per min; a window of 8: 0.796 / 0.837
 
     # ---------------------------------------------------------------- KLT tracks
     max_tracks: int = 500              # upper bound on simultaneously tracked points
@@ -184,6 +198,10 @@ class MotionParams:
             raise ValueError(f"MotionParams.model must be one of {MODELS}, got {self.model!r}")
         if self.window_frames < 2:
             raise ValueError(f"MotionParams.window_frames must be >= 2, got {self.window_frames}")
+        if not (self.near_window_frames == 0 or self.near_window_frames >= 2):
+            raise ValueError(f"MotionParams.near_window_frames must be 0 (off) or >= 2, got {self.near_window_frames}")
+        if not self.far_disparity_px >= 0.0:
+            raise ValueError(f"MotionParams.far_disparity_px must be >= 0, got {self.far_disparity_px}")
         if not 0.0 < self.confidence < 1.0:
             raise ValueError(f"MotionParams.confidence must be in (0, 1), got {self.confidence}")
         if self.edge_points not in EDGE_MODES:

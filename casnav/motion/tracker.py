@@ -22,6 +22,12 @@ window frame can be expressed in the current camera frame (``track_history``). W
 now is refitted likewise when a track is judged from there (``cur_from``): composed through two
 frames' poses it would carry the errors of many fits.
 
+The window is long (``window_frames``) for far points only: a point's depth change over a few
+frames is lost in its stereo noise when its disparity is small (σ_Z/Z = σ_d/d), so a far car
+coming closer needs more frames of evidence, while near points are judged over their last
+``near_window_frames`` (longer spans there add the drift of the chained poses, and the false
+alarms with it).
+
 Points on depth edges (``MotionParams.edge_*``): a KLT corner whose window straddles an occluding
 contour is no world point (T-junctions slide as the camera moves). It is left out of the
 ego-motion fit and, by default ("contour"), judged only across the contour, its flow predicted
@@ -108,6 +114,26 @@ def either_side_judgement(params: MotionParams, f_px: float) -> bool:
     window_mrad = 1000.0 * params.lk_window_px / float(f_px)
     return bool(params.edge_either_side or window_mrad < params.either_side_max_window_mrad)
 
+
+
+def reference_columns(usable: np.ndarray, disparity_px: np.ndarray, params: MotionParams) -> np.ndarray:
+    """(N,) int64 window column each track is judged from, -1 = not judged.
+
+    usable: (N, W-1) bool, the window frames usable as each track's reference (column W-1 is the
+    current frame); disparity_px: (N,) current disparity, px (NaN = none). A track is judged from
+    its oldest usable frame, and only when that spans at least ``min_track_frames``; a near
+    track (disparity not below ``far_disparity_px``, or unknown) from one of its last
+    ``near_window_frames`` frames only (0 = the whole window for all)."""
+    p = params
+    W = usable.shape[1] + 1
+    ok = usable
+    if 0 < p.near_window_frames < W:
+        ok = usable.copy()
+        near = ~(np.asarray(disparity_px) < p.far_disparity_px)
+        ok[near, :W - p.near_window_frames] = False
+    ref = np.where(ok.any(axis=1), ok.argmax(axis=1), -1)
+    ref[(ref >= 0) & (W - ref < p.min_track_frames)] = -1
+    return ref.astype(np.int64)
 
 class MotionTracker:
     """Sparse independent-motion stage. See the module docstring.
@@ -279,10 +305,10 @@ class MotionTracker:
             return None
         return self.cur_from(W - 2)
 
-    def cur_from(self, c: int) -> np.ndarray:
+    def cur_from(self, c: int, refit: bool = True) -> np.ndarray:
         """(4, 4) transform from window column ``c``'s camera to the current one (X_cur = T X_c):
-        fitted directly (``refine_references``) when possible, else chained through the poses;
-        NaN when unknown. Refits are made on demand, once per frame and column."""
+        fitted directly (``refine_references`` and ``refit``) when possible, else chained through
+        the poses; NaN when unknown. Refits are made on demand, once per frame and column."""
         win = self.window
         T = self._cur_from[c]
         if np.isfinite(T[0, 0]):
@@ -290,7 +316,7 @@ class MotionTracker:
         if not (np.isfinite(win.pose[-1, 0, 0]) and np.isfinite(win.pose[c, 0, 0])):
             return np.full((4, 4), np.nan)
         chained = win.pose[-1] @ invert(win.pose[c])
-        if self.params.refine_references and self._fit_column is not None and c > self._fit_column:
+        if refit and self.params.refine_references and self._fit_column is not None and c > self._fit_column:
             refined = self._refined(c, chained)
             if refined is not None:
                 self._cur_from[c] = refined
@@ -330,7 +356,8 @@ class MotionTracker:
     def _judge_stereo(self) -> _Fit:
         """Residual of every track against the camera motion from a reference frame to now.
 
-        Each track is judged from its oldest usable frame in the window and, when
+        Each track is judged from its oldest usable frame in the window (a near one from
+        within its last ``near_window_frames``: ``reference_columns``) and, when
         ``robust_reference`` is on, also from the usable frame midway to now; the smaller
         residual counts, so one bad depth or KLT sample at a reference frame cannot raise a
         point (a mover is inconsistent with both)."""
@@ -341,8 +368,7 @@ class MotionTracker:
         if n == 0 or self.last_fit is None:
             return _Fit(r2, dof)
         usable = self._usable_columns()
-        ref = np.where(usable.any(axis=1), usable.argmax(axis=1), -1)
-        ref[(ref >= 0) & (win.W - ref < self.params.min_track_frames)] = -1
+        ref = reference_columns(usable, win.disparity_px[:, -1], self.params)
         r2, dof = self._residuals_from(ref)
         if self.params.robust_reference:
             mid = np.where(ref >= 0, (ref + win.W - 1) // 2, -1)
@@ -379,8 +405,12 @@ class MotionTracker:
         if n == 0 or not (ref >= 0).any():
             return np.full(n, np.nan), np.full(n, 3)
         T = np.full((win.W, 4, 4), np.nan)
+        far_only = win.W - p.near_window_frames if 0 < p.near_window_frames < win.W else 0
         for c0 in np.unique(ref[ref >= 0]):
-            T[c0] = self.cur_from(c0)
+            # columns only far tracks are judged from take the chained motion: a refit's few
+            # centimetres are nothing against a far point's depth noise (metres), and each costs
+            # ~0.2 ms
+            T[c0] = self.cur_from(c0, refit=c0 >= far_only)
         contour = p.edge_points == "contour"
         spread = self._near_disparity_spread() if contour and p.contour_spread_noise else np.zeros(0)
         g = self.geom

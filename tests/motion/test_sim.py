@@ -30,7 +30,9 @@ def scores(scenario: str, model: str) -> dict:
 
 def test_car_approach():
     s = scores("car_approach", "stereo6dof")
-    assert s["precision"] > 0.7 and s["recall"] > 0.5, s
+    # (precision 0.754 with a 6-frame window for all points, 0.687 since far points are judged
+    # over 10: more of the far static points are flagged too; recall 0.660 either way)
+    assert s["precision"] > 0.65 and s["recall"] > 0.5, s
     h = scores("car_approach", "homography")
     assert s["precision"] > h["precision"] + 0.2, (s, h)
 
@@ -128,9 +130,10 @@ def test_edge_points_judged_by_either_side_flag_fewer_static_points_on_real_dept
 
 
 def _window_motion_errors(refine: bool, scenario: str = "walker_same_dir", seed: int = SEED,
-                          seconds: float = SECONDS) -> np.ndarray:
+                          seconds: float = SECONDS, window_frames: int = 6) -> np.ndarray:
     """(frames, W-1) |translation error| m of the motion from each window column to now against
-    the sim's true head motion, with the real depth stage."""
+    the sim's true head motion, with the real depth stage (window of ``window_frames``: the
+    figures in the tests' docs were measured with 6)."""
     from casnav.motion.tracker import MotionTracker
     from casnav.pipeline.process import to_gray
     from casnav.sim import render_scenario
@@ -144,7 +147,7 @@ def _window_motion_errors(refine: bool, scenario: str = "walker_same_dir", seed:
         frames = [(to_gray(f.left), f.t_s, depth.compute(f.left, f.right)) for f in clip.frames()]
         _CACHE[key] = (clip.rig, frames, build_scenario(scenario, seed, seconds).head)
     rig, frames, head = _CACHE[key]
-    tracker = MotionTracker(rig, MotionParams(refine_references=refine))
+    tracker = MotionTracker(rig, MotionParams(refine_references=refine, window_frames=window_frames))
     errs, times = [], []
     for gray, t_s, depth_map in frames:
         times.append(t_s)
@@ -186,3 +189,18 @@ def test_the_window_motions_do_not_drift_along_a_long_walk():
     assert last[1:].min() > 1.5 * first[1:].max(), (first, last)
     first, last = quarters(_window_motion_errors(True, "static_walk", seconds=10.0))
     assert last.max() < 0.015 and last[1:].max() <= first.max() + 0.003, (first, last)
+
+
+def test_the_default_long_window_keeps_every_motion_to_now_at_the_oldest_columns_level():
+    """The same with the default window of 10 frames (up to 9 frames of walking; session 14:
+    chained 0.014-0.023 m early and 0.06-0.10 m late in the 10-s walk, refitted 0.003-0.017 m)."""
+    W = MotionParams().window_frames
+    direct = np.median(_window_motion_errors(True, window_frames=W), axis=0)
+    assert direct.shape == (W - 1,)
+    assert (direct[1:] <= 1.3 * direct[0] + 0.002).all() and direct.max() < 0.02, direct
+    chained = _window_motion_errors(False, "static_walk", seconds=10.0, window_frames=W)
+    refitted = _window_motion_errors(True, "static_walk", seconds=10.0, window_frames=W)
+    q = len(refitted) // 4
+    late_chained, late = np.median(chained[-q:], axis=0), np.median(refitted[-q:], axis=0)
+    assert late_chained[1:].min() > 2 * late[1:].max(), (late_chained, late)
+    assert late.max() < 0.02 and late[1:].max() <= np.median(refitted[:q], axis=0).max() + 0.003, late

@@ -125,6 +125,45 @@ def test_either_side_judgement_follows_the_rigs_angular_resolution():
     assert MotionTracker(oak).either_side and not MotionTracker(RIG).either_side
 
 
+def test_far_points_are_judged_over_the_whole_window_near_ones_over_their_last_frames():
+    from casnav.motion.tracker import reference_columns
+
+    p = MotionParams(window_frames=10, near_window_frames=6, far_disparity_px=1.1, min_track_frames=2)
+    usable = np.zeros((6, 9), bool)
+    usable[0, :] = True   # far, tracked over the whole window
+    usable[1, :] = True   # near, the same
+    usable[2, :] = True   # no depth now: counted as near (nothing says it is far)
+    usable[3, 6:] = True  # far, young: its own oldest frame
+    usable[4, 8] = True   # far, seen once before: spans 2 frames, judged
+    usable[5, 2] = True   # near, usable only before its last 6 frames: not judged
+    disparity = np.array([0.8, 5.0, np.nan, 0.5, 1.0, 3.0])
+    assert reference_columns(usable, disparity, p).tolist() == [0, 4, 4, 6, 8, -1]
+    # the boundary: below far_disparity_px is far
+    assert reference_columns(usable[:2], np.array([1.1, 1.0999]), p).tolist() == [4, 0]
+    # off: the oldest usable frame for all
+    off = MotionParams(window_frames=10, near_window_frames=0)
+    assert reference_columns(usable, disparity, off).tolist() == [0, 0, 0, 6, 8, 2]
+    # too short a span is not judged
+    assert reference_columns(usable[4:5], disparity[4:5], MotionParams(min_track_frames=3)).tolist() == [-1]
+
+
+def test_columns_only_far_tracks_use_take_the_chained_motion_without_a_refit(monkeypatch):
+    import casnav.motion.tracker as T
+
+    refits, refs = [], []
+    real_refined, real_refs = T.MotionTracker._refined, T.reference_columns
+    monkeypatch.setattr(T.MotionTracker, "_refined", lambda self, c, g: refits.append(c) or real_refined(self, c, g))
+    monkeypatch.setattr(T, "reference_columns", lambda *a: refs.append(real_refs(*a)) or refs[-1])
+    p = MotionParams(max_tracks=300, window_frames=10, near_window_frames=6, far_disparity_px=1e9)  # all far
+    mt = MotionTracker(RIG, p, seed=3)
+    for k, (gray, depth, _) in enumerate(two_planes_and_a_mover(0, FRAMES, MOVER_PX, CAM_TX)):
+        mt.track(gray, k / 15)
+        mt.classify(depth)
+    judged_from = np.concatenate(refs)
+    assert (judged_from[judged_from >= 0] < 4).sum() > 100  # far tracks judged over more than 6 frames
+    assert refits and min(refits) >= 4  # ... from the chained motion: refits only where near tracks look
+
+
 def test_depth_map_of_the_wrong_size_is_a_clear_error():
     from casnav.errors import CasnavError
     from tests.motion.scenes import depth_map
@@ -141,6 +180,7 @@ def test_depth_map_of_the_wrong_size_is_a_clear_error():
     ("fb_max_error_px", 0.0), ("max_tracks", -1), ("sigma_track_px", 0.0), ("sigma_disparity_px", 0.0),
     ("min_points", 3), ("max_samples", 0), ("em_iterations", 0), ("min_depth_m", 0.0),
     ("moving_sigma_ratio", 1.0), ("min_track_frames", 0), ("texture_window_px", 0), ("refine_max_change_m", 0.0),
+    ("near_window_frames", 1), ("far_disparity_px", -0.5),
 ])
 def test_motion_params_refuse_unusable_values_by_name(field, value):
     with pytest.raises(ValueError, match=f"MotionParams.{field} must be"):
