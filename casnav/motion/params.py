@@ -25,6 +25,9 @@ class MotionParams:
                                        # 0.841 -> 0.794 / 0.848 / 0.816, static-walk false-alarm events 1 -> 4; 7: 0.789 on 101+102)
     near_window_frames: int = 6        # ... but a point whose disparity is not below far_disparity_px is judged from one of
                                        # its last this many frames only (0, or window_frames or more: the whole window for all)
+                                       # (5 / 7: F1 0.794 / 0.866 / 0.846 -> 0.749 / 0.857 / 0.835 and 0.787 / 0.853 / 0.845 on
+                                       # 320x240 101-106, 7 with 3 more static-walk events; a window of 12: 0.786 / 0.870 / 0.843;
+                                       # far_disparity_px 1.5: 0.782 / 0.863 / 0.839)
     far_disparity_px: float = 1.1      # "far": disparity below this, px -- where one point's depth is uncertain by more than
                                        # ~14 % (σ_d 0.15 px), 15 m on the 320x240 sim rig, 30 m at 640x400. Session 14, against 6
                                        # frames for all (F1 / nearest hit / false alarms per min): 320x240 101+102 0.787 / 0.679 /
