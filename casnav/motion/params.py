@@ -72,6 +72,8 @@ class MotionParams:
     # 0.817 -> 0.818; 320x240 0.782 -> 0.775 / 0.772, 0.834 -> 0.836 / 0.828, 0.776 -> 0.757; and against the
     # sim's ground truth the taken match was the better one in 62-81 % of cases only: not kept)
     border_px: float = 3.0             # tracks closer than this to the image edge are dropped
+                                       # (5, the LK window's half side + 1, against the static-walk false alarms at the
+                                       # image edges: F1 0.841 -> 0.834 on 320x240 105+106, a new static-walk event at 640x400 s104)
     replenish_below: float = 0.75      # re-detect when fewer than this fraction of the tracks after the last detection remain
                                        # (0.9: e2e F1 0.755 -> 0.726, false alarms 13.9 -> 30 per min)
     replenish_every_frames: int = 5    # ... and at least every this many frames (3: F1 0.727, false alarms 24.6 per min)
@@ -146,6 +148,8 @@ class MotionParams:
     texture_sigma: bool = True         # per-point disparity sigma from the local horizontal texture (Cramér–Rao of a 1-D shift), capped by the map's
     texture_window_px: int = 5         # side of the matching support over which the horizontal gradient energy is summed, px
     sigma_disparity_floor_px: float = 0.15  # least disparity sigma of a textured point: the BT-DP matcher's measured error at tracked corners (0.12–0.19 px), px
+                                       # (plus 2 / 3 % of the disparity in quadrature, for near slanted surfaces: F1 0.841 ->
+                                       # 0.838 / 0.826 on 320x240 105+106, false alarms 16.1 -> 16.1 / 23.6 per min)
 
     # ---------------------------------------------------------------- MLESAC
     sigma_track_px: float = 0.5        # 1-sigma KLT localisation noise of a point in its best-textured direction, px

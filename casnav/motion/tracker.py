@@ -446,16 +446,20 @@ class MotionTracker:
     def _judge_homography(self) -> _Fit:
         """The paper's model: MLESAC homography from the oldest window frame with enough tracks to
         the current one. Homographies are chained (like poses) so that tracks younger than the
-        window are judged over their own span: H_{j→k} = G_k G_j⁻¹ with G_k = H_{c0→k} G_{c0}."""
+        window are judged over their own span: H_{j→k} = G_k G_j⁻¹ with G_k = H_{c0→k} G_{c0}.
+        Without depth it cannot tell far points, so it keeps to the last ``near_window_frames``
+        (its 10-frame window: F1 0.182 / 0.202 on 320x240 seeds 101+102 / 201+202, 192 / 227 false
+        alarms per min; its last 6 frames: 0.339 / 0.324, 135 / 135)."""
         win = self.window
         p = self.params
         n = len(win)
+        first = win.W - p.near_window_frames if 0 < p.near_window_frames < win.W else 0
         r2 = np.full(n, np.nan)
         dof = np.full(n, 2)
         if not np.isfinite(win.hom[:-1, 0, 0]).any():
             win.hom[-1] = np.eye(3)
             return _Fit(r2, dof)
-        for c0 in range(win.W - 1):
+        for c0 in range(first, win.W - 1):
             if not np.isfinite(win.hom[c0, 0, 0]):
                 continue
             sel = np.isfinite(win.xy[:, c0, 0])
@@ -477,6 +481,7 @@ class MotionTracker:
             win.hom[-1] = win.hom[-2]
             return _Fit(r2, dof)
         ok = np.isfinite(win.xy[:, :-1, 0]) & np.isfinite(win.hom[:-1, 0, 0])[None, :]
+        ok[:, :first] = False
         ref = np.where(ok.any(axis=1), ok.argmax(axis=1), -1)
         ref[(ref < 0) | (win.W - ref < p.min_track_frames)] = -1
         for c0 in np.unique(ref[ref >= 0]):
