@@ -164,6 +164,23 @@ def test_columns_only_far_tracks_use_take_the_chained_motion_without_a_refit(mon
     assert refits and min(refits) >= 4  # ... from the chained motion: refits only where near tracks look
 
 
+def test_the_homography_model_keeps_to_the_near_window(monkeypatch):
+    columns = []
+    real = MotionTracker._hom_cov
+    monkeypatch.setattr(MotionTracker, "_hom_cov", lambda self, sel, c0: columns.append(c0) or real(self, sel, c0))
+    mt = MotionTracker(RIG, MotionParams(model="homography", max_tracks=300, window_frames=10, near_window_frames=6), seed=3)
+    for k, (gray, depth, _) in enumerate(two_planes_and_a_mover(0, FRAMES, MOVER_PX, CAM_TX)):
+        mt.track(gray, k / 15)
+        mt.classify(depth)
+    assert columns and min(columns) == 4  # fitted and judged from the last 6 frames only
+    columns.clear()
+    mt = MotionTracker(RIG, MotionParams(model="homography", max_tracks=300, window_frames=10, near_window_frames=0), seed=3)
+    for k, (gray, depth, _) in enumerate(two_planes_and_a_mover(0, FRAMES, MOVER_PX, CAM_TX)):
+        mt.track(gray, k / 15)
+        mt.classify(depth)
+    assert min(columns) == 0
+
+
 def test_depth_map_of_the_wrong_size_is_a_clear_error():
     from casnav.errors import CasnavError
     from tests.motion.scenes import depth_map
