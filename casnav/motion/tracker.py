@@ -115,6 +115,11 @@ def either_side_judgement(params: MotionParams, f_px: float) -> bool:
     return bool(params.edge_either_side or window_mrad < params.either_side_max_window_mrad)
 
 
+def near_window_start(window_frames: int, params: MotionParams) -> int:
+    """First window column a near track may be judged from (0 = the whole window)."""
+    nw = params.near_window_frames
+    return window_frames - nw if 0 < nw < window_frames else 0
+
 
 def reference_columns(usable: np.ndarray, disparity_px: np.ndarray, params: MotionParams) -> np.ndarray:
     """(N,) int64 window column each track is judged from, -1 = not judged.
@@ -127,13 +132,15 @@ def reference_columns(usable: np.ndarray, disparity_px: np.ndarray, params: Moti
     p = params
     W = usable.shape[1] + 1
     ok = usable
-    if 0 < p.near_window_frames < W:
+    first = near_window_start(W, p)
+    if first > 0:
         ok = usable.copy()
         near = ~(np.asarray(disparity_px) < p.far_disparity_px)
-        ok[near, :W - p.near_window_frames] = False
+        ok[near, :first] = False
     ref = np.where(ok.any(axis=1), ok.argmax(axis=1), -1)
     ref[(ref >= 0) & (W - ref < p.min_track_frames)] = -1
     return ref.astype(np.int64)
+
 
 class MotionTracker:
     """Sparse independent-motion stage. See the module docstring.
@@ -405,7 +412,7 @@ class MotionTracker:
         if n == 0 or not (ref >= 0).any():
             return np.full(n, np.nan), np.full(n, 3)
         T = np.full((win.W, 4, 4), np.nan)
-        far_only = win.W - p.near_window_frames if 0 < p.near_window_frames < win.W else 0
+        far_only = near_window_start(win.W, p)
         for c0 in np.unique(ref[ref >= 0]):
             # columns only far tracks are judged from take the chained motion: a refit's few
             # centimetres are nothing against a far point's depth noise (metres), and each costs
@@ -453,7 +460,7 @@ class MotionTracker:
         win = self.window
         p = self.params
         n = len(win)
-        first = win.W - p.near_window_frames if 0 < p.near_window_frames < win.W else 0
+        first = near_window_start(win.W, p)
         r2 = np.full(n, np.nan)
         dof = np.full(n, 2)
         if not np.isfinite(win.hom[:-1, 0, 0]).any():
