@@ -488,9 +488,7 @@ class MotionTracker:
             win.hom[-1] = win.hom[-2]
             return _Fit(r2, dof)
         ok = np.isfinite(win.xy[:, :-1, 0]) & np.isfinite(win.hom[:-1, 0, 0])[None, :]
-        ok[:, :first] = False
-        ref = np.where(ok.any(axis=1), ok.argmax(axis=1), -1)
-        ref[(ref < 0) | (win.W - ref < p.min_track_frames)] = -1
+        ref = reference_columns(ok, np.full(n, np.nan), p)  # no depth: every track is near
         for c0 in np.unique(ref[ref >= 0]):
             sel = ref == c0
             Hj = win.hom[-1] @ np.linalg.inv(win.hom[c0])
