@@ -86,6 +86,18 @@ class TrackWindow:
         self.edge_normal = self.edge_normal[mask]
         self.near_disparity_px = self.near_disparity_px[mask]
 
+    def forget_history(self, mask: np.ndarray) -> None:
+        """Treat the tracks where mask (N,) is True as born in the current frame: their earlier
+        columns become unknown (e.g. a slipped track: its past was another point's)."""
+        m = np.asarray(mask, bool)
+        self.xy[m, :-1] = np.nan
+        self.disparity_px[m, :-1] = np.nan
+        self.sigma_disparity_px[m, :-1] = np.nan
+        self.on_edge[m, :-1] = False
+        self.cov_px2[m, :-1] = np.nan
+        self.edge_normal[m, :-1] = np.nan
+        self.near_disparity_px[m, :-1] = np.nan
+
     def advance(self, new_xy: np.ndarray, t_s: float, frame_index: int) -> None:
         """Shift the window by one frame; new_xy (N, 2) are the surviving tracks' new positions."""
         self.xy = _shifted(self.xy, 1, new_xy)
@@ -130,6 +142,7 @@ class KLTTracker:
     def reset(self) -> None:
         self.window = TrackWindow(self.p.window_frames)
         self._prev: np.ndarray | None = None
+        self.prev_gray: np.ndarray | None = None  # the image before the current one (for second opinions)
         self._next_id = 1
         self._frames = 0
         self._since_detect = 0
@@ -180,6 +193,7 @@ class KLTTracker:
         if len(win):
             g = KK.structure_tensors(gray, np.ascontiguousarray(win.current_px, np.float64), p.lk_window_px // 2)
             win.cov_px2[:, -1] = KK.localisation_covariance(g, p.sigma_track_px, p.max_anisotropy)
+        self.prev_gray = self._prev
         self._prev = gray.copy()
         self._frames += 1
 

@@ -74,6 +74,16 @@ class MotionParams:
     border_px: float = 3.0             # tracks closer than this to the image edge are dropped
                                        # (5, the LK window's half side + 1, against the static-walk false alarms at the
                                        # image edges: F1 0.841 -> 0.834 on 320x240 105+106, a new static-walk event at 640x400 s104)
+    slip_sigmas: float = 5.0           # a track whose last step is this many sigmas off the camera motion's prediction is
+                                       # tested for a slip onto a repeat of periodic texture (casnav.motion.slips); 0 = off.
+                                       # Against off (e2e F1 / nearest hit / false alarms per min): 640x400 101+102 0.888 /
+                                       # 0.842 / 10.7 -> 0.889 / 0.839 / 10.7 (the static-walk event of 102 gone, one more
+                                       # false-alarm run on cyclist_away 102), 103+104 unchanged, 105+106 0.906 / 0.851 ->
+                                       # 0.908 / 0.854; 320x240 101+102 and 105+106 unchanged
+    slip_match_ratio: float = 0.8      # ... a slip when the static prediction's patch difference is at most this fraction of
+                                       # LK's own match (1.0: the same figures; 4 of 5 tracks reset on cyclist_away 102 at
+                                       # 640x400 were on the cyclist, 0.8 keeps those)
+    slip_min_sep_px: float = 2.0       # ... and LK restarted at that prediction ends at least this far from its own match, px
     replenish_below: float = 0.75      # re-detect when fewer than this fraction of the tracks after the last detection remain
                                        # (0.9: e2e F1 0.755 -> 0.726, false alarms 13.9 -> 30 per min)
     replenish_every_frames: int = 5    # ... and at least every this many frames (3: F1 0.727, false alarms 24.6 per min)
@@ -223,7 +233,8 @@ class MotionParams:
         ranges = (  # (value, lowest allowed, strictly above it) for counts, sizes and sigmas
             ("max_tracks", 0, False), ("corner_block_px", 1, False), ("lk_window_px", 3, False),
             ("lk_levels", 0, False), ("lk_max_iterations", 1, False), ("lk_epsilon_px", 0.0, True),
-            ("fb_max_error_px", 0.0, True), ("border_px", 0.0, False), ("replenish_every_frames", 1, False),
+            ("fb_max_error_px", 0.0, True), ("border_px", 0.0, False), ("slip_sigmas", 0.0, False),
+            ("slip_match_ratio", 0.0, True), ("slip_min_sep_px", 0.0, False), ("replenish_every_frames", 1, False),
             ("corner_min_distance_px", 0.0, False), ("focus_min_distance_px", 0.0, False),
             ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),
             ("edge_radius_px", 0, False), ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),

@@ -28,6 +28,9 @@ coming closer needs more frames of evidence, while near points are judged over t
 ``near_window_frames`` (longer spans there add the drift of the chained poses, and the false
 alarms with it).
 
+A track whose last step the camera motion explains better than LK's own match — a slip onto
+the next repeat of periodic texture — forgets its past before it is judged (``slips``).
+
 Points on depth edges (``MotionParams.edge_*``): a KLT corner whose window straddles an occluding
 contour is no world point (T-junctions slide as the camera moves). It is left out of the
 ego-motion fit and, by default ("contour"), judged only across the contour, its flow predicted
@@ -56,6 +59,7 @@ from casnav.motion.evidence import TrackEvidence, birth_priors
 from casnav.motion.klt import KLTTracker, on_depth_edge, sample_disparity
 from casnav.motion.mlesac import fit_homography
 from casnav.motion.params import MotionParams
+from casnav.motion.slips import find_slips
 from casnav.rig import Rig
 from casnav.types import DepthMap, MotionEstimate
 
@@ -211,6 +215,8 @@ class MotionTracker:
             win.near_disparity_px[on, -1] = dn
 
         ego = self._fit_ego()
+        if ego is not None:
+            self._forget_slips(ego)
         if p.model == "stereo6dof":
             fit = self._judge_stereo()
         else:
@@ -227,6 +233,20 @@ class MotionTracker:
         return MotionEstimate(points_px=cur.astype(np.float32).copy(), track_ids=win.ids.copy(),
                               depth_m=depth_m, residual=residual, moving_prob=prob.astype(np.float32),
                               moving=moving, ego_R=ego_R, ego_t_m=ego_t, model=p.model)
+
+    def _forget_slips(self, step: np.ndarray) -> None:
+        """Forget the past of the tracks whose last step was a slip (``casnav.motion.slips``); the
+        previous→current camera motion ``step`` (4, 4) predicts where a static point went."""
+        win = self.window
+        if self.params.slip_sigmas <= 0 or len(win) == 0 or self.klt.prev_gray is None:
+            return
+        d0 = np.where(win.on_edge[:, -2], np.nan, win.disparity_px[:, -2])  # an edge point is no world point
+        c = win.cov_px2
+        var = 0.5 * (c[:, -2, 0] + c[:, -2, 2] + c[:, -1, 0] + c[:, -1, 2])
+        slipped = find_slips(self.klt.prev_gray, self._gray, win.xy[:, -2], win.xy[:, -1], d0, var, step,
+                             self.geom, self.params)
+        if slipped.any():
+            win.forget_history(slipped)
 
     # ------------------------------------------------------------------ depth
     def _sigma_disparity(self, depth: DepthMap, pts: np.ndarray, d: np.ndarray) -> np.ndarray:
