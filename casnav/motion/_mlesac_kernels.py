@@ -482,7 +482,12 @@ def predict_point(R, t, x0, y0, d0, f, cx, cy, fB):
 
 @njit(nogil=True, cache=True, inline="always")
 def _stereo_point(R, t, x0, y0, d0, x1, y1, d1, sd0, sd1, kxx, kxy, kyy, f, cx, cy, fB):
-    """One point of ``stereo_residuals``: (w1, w2, w3, log_norm); (kxx, kxy, kyy) = cov0 + cov1."""
+    """One point of ``stereo_residuals``: (w1, w2, w3, log_norm); (kxx, kxy, kyy) = cov0 + cov1.
+
+    The image and disparity residuals are whitened apart, although an error of d0 moves both
+    predictions together. Whitening the three jointly (3x3 Cholesky with the cross terms
+    j_u·j_d·σ_d0², j_v·j_d·σ_d0²) is the exact likelihood but measured worse end to end (F1
+    0.794 / 0.846 -> 0.777 / 0.839 on 320x240 seeds 101+102 / 105+106, 0.889 -> 0.884 at 640x400)."""
     l2pi = 0.5 * math.log(2.0 * math.pi)
     u, v, dp, ju, jv, jd, ok = predict_point(R, t, x0, y0, d0, f, cx, cy, fB)
     if not ok:

@@ -116,6 +116,8 @@ class MotionParams:
     min_confidence: float = 0.0        # DepthMap.confidence below this = no depth
                                        # (0.01 / 0.2, i.e. no depth on filled or weakly supported pixels: e2e F1 0.782 ->
                                        # 0.759 / 0.774, false alarms 10.7 -> 15.0 / 16.1 per min)
+                                       # (session 15, for the reference frame only: a track judged from its oldest frame with
+                                       # confidence >= 0.3: F1 0.794 / 0.846 -> 0.775 / 0.839 on 320x240 101+102 / 105+106)
     max_disparity_spread_px: float = 1.0  # 2×2 neighbourhood disparity range above this = depth edge, invalid
     sigma_disparity_px: float = 0.35   # disparity 1-sigma used where the DepthMap gives no sigma, px
     min_disparity_px: float = 0.25     # disparities below this are treated as unknown (too far), px
@@ -160,6 +162,10 @@ class MotionParams:
     sigma_disparity_floor_px: float = 0.15  # least disparity sigma of a textured point: the BT-DP matcher's measured error at tracked corners (0.12–0.19 px), px
                                        # (plus 2 / 3 % of the disparity in quadrature, for near slanted surfaces: F1 0.841 ->
                                        # 0.838 / 0.826 on 320x240 105+106, false alarms 16.1 -> 16.1 / 23.6 per min)
+                                       # (session 15: x (1 + 1.5 (1 - confidence)), capped by the map's sigma, after the measured
+                                       # error at tracked points: 0.18 px at confidence 1, 0.29 at 0.4-0.7, 0.44 below 0.05; F1
+                                       # 0.794 / 0.846 -> 0.774 / 0.839 on 320x240 101+102 / 105+106, 0.780 / 0.836 with the birth
+                                       # priors on the old sigma, both with a second static-walk event on 105)
 
     # ---------------------------------------------------------------- MLESAC
     sigma_track_px: float = 0.5        # 1-sigma KLT localisation noise of a point in its best-textured direction, px
