@@ -101,8 +101,13 @@ def ransac_box(points_px: np.ndarray, size_px: tuple[float, float], iterations: 
                rng: np.random.Generator) -> tuple[tuple[float, float, float, float], np.ndarray]:
     """Place a box of fixed size so that it holds the most points.
 
-    Hypotheses are boxes centred on the centroid of 3 random points (``iterations`` of them, plus
-    one refinement centred on the median of the best inliers).
+    Hypotheses are boxes centred on the centroid of 3 random points (``iterations`` of them, the
+    paper's) and, for the same samples, on the middle of their extent; then one refinement
+    centred on the median of the best inliers. Centred on the centroid, a box as small as the
+    size prior can miss one of its own 3 points when they lie unevenly (a far car's 3 corners,
+    two at one end: 19 px apart in a 21-px box, centroid 8.7 px from one of them), and a group of
+    3 then never makes an object; centred on their extent it holds all 3 whenever they fit. On
+    equal counts the centroid's box is kept.
     points_px: (N, 2) float, px, N >= 1.  size_px: (width, height) px.
     Returns the box (x0, y0, x1, y1) float px and the (N,) bool inlier mask.
     """
@@ -111,11 +116,13 @@ def ransac_box(points_px: np.ndarray, size_px: tuple[float, float], iterations: 
     w, h = size_px
     k = min(3, n)
     if n <= 3:
-        centres = p.mean(axis=0, keepdims=True)
+        samples = p[None]
     else:
         # 3 distinct indices per hypothesis: argsort of uniform keys per row
         idx = np.argsort(rng.random((iterations, n)), axis=1)[:, :k]
-        centres = p[idx].mean(axis=1)
+        samples = p[idx]
+    # centroids first: argmax keeps the first of equal counts
+    centres = np.concatenate([samples.mean(axis=1), 0.5 * (samples.min(axis=1) + samples.max(axis=1))])
     dx = np.abs(p[None, :, 0] - centres[:, None, 0]) < w / 2
     dy = np.abs(p[None, :, 1] - centres[:, None, 1]) < h / 2
     counts = (dx & dy).sum(axis=1)
