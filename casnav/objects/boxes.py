@@ -101,13 +101,13 @@ def ransac_box(points_px: np.ndarray, size_px: tuple[float, float], iterations: 
                rng: np.random.Generator) -> tuple[tuple[float, float, float, float], np.ndarray]:
     """Place a box of fixed size so that it holds the most points.
 
-    Hypotheses are boxes centred on the centroid of 3 random points (``iterations`` of them, the
-    paper's) and, for the same samples, on the middle of their extent; then one refinement
-    centred on the median of the best inliers. Centred on the centroid, a box as small as the
-    size prior can miss one of its own 3 points when they lie unevenly (a far car's 3 corners,
-    two at one end: 19 px apart in a 21-px box, centroid 8.7 px from one of them), and a group of
-    3 then never makes an object; centred on their extent it holds all 3 whenever they fit. On
-    equal counts the centroid's box is kept.
+    Hypotheses are boxes centred on the centroid of 3 random points (``iterations`` of them, plus
+    one refinement centred on the median of the best inliers). (Also centring each sample's box
+    on the middle of its extent, so that 3 uneven points that fit the box are all held — a far
+    car's 3 corners, two at one end — raised object F1 on 320x240 seeds 101+102 0.794 -> 0.819
+    and 103+104 0.866 -> 0.872, 105+106 0.846 -> 0.843, 640x400 within +-0.003, with no new
+    static-walk event on those seeds; but on the unseen seeds 201+202 at 320x240 it brought
+    two false alarms on the static stand and walk and F1 0.849 -> 0.834, and was taken out.)
     points_px: (N, 2) float, px, N >= 1.  size_px: (width, height) px.
     Returns the box (x0, y0, x1, y1) float px and the (N,) bool inlier mask.
     """
@@ -116,13 +116,11 @@ def ransac_box(points_px: np.ndarray, size_px: tuple[float, float], iterations: 
     w, h = size_px
     k = min(3, n)
     if n <= 3:
-        samples = p[None]
+        centres = p.mean(axis=0, keepdims=True)
     else:
         # 3 distinct indices per hypothesis: argsort of uniform keys per row
         idx = np.argsort(rng.random((iterations, n)), axis=1)[:, :k]
-        samples = p[idx]
-    # centroids first: argmax keeps the first of equal counts
-    centres = np.concatenate([samples.mean(axis=1), 0.5 * (samples.min(axis=1) + samples.max(axis=1))])
+        centres = p[idx].mean(axis=1)
     dx = np.abs(p[None, :, 0] - centres[:, None, 0]) < w / 2
     dy = np.abs(p[None, :, 1] - centres[:, None, 1]) < h / 2
     counts = (dx & dy).sum(axis=1)

@@ -25,7 +25,8 @@ class ObjectParams:
     # crossing s101 0.635 -> 0.711 at 5
     pair_min_residual_sigma: float = 5.0
     # (session 15: also two points both at the evidence ceiling, moving_prob >= 0.985: F1 0.819 /
-    # 0.872 / 0.843 -> 0.808 / 0.869 / 0.855 on 320x240 101-106, 0.890 -> 0.886 at 640x400 101+102)
+    # 0.872 / 0.843 -> 0.808 / 0.869 / 0.855 on 320x240 101-106, 0.890 -> 0.886 at 640x400 101+102,
+    # measured with ransac_box's extent-centred hypotheses, since taken out)
     moving_memory_frames: int = 0         # a point flagged moving stays evidence this many frames
                                           # (by track id); 0 = only this frame's decision. Measured
                                           # (sim 101+102): 4 raises recall 0.37 -> 0.45 but false

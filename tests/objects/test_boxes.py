@@ -25,27 +25,6 @@ def test_ransac_box_holds_cluster_not_outliers(rng):
     assert abs((box[2] - box[0]) - 30) < 1e-9 and abs((box[3] - box[1]) - 60) < 1e-9
 
 
-def test_ransac_box_holds_three_uneven_points_that_fit(rng):
-    # a far car's three corners (sim car_approach s101, 320x240, 16.7 m): two at its right end;
-    # the size prior's box (21 x 24 px) centred on their centroid leaves out the left one
-    p = np.array([[173.0, 119.0], [154.0, 119.0], [169.0, 107.0]])
-    size = (21.2, 23.8)
-    centroid = p.mean(axis=0)
-    assert abs(p[1, 0] - centroid[0]) > size[0] / 2  # the paper's hypothesis alone misses it
-    box, inl = ransac_box(p, size, 60, rng)
-    assert inl.all()
-    assert box[0] <= 154.0 and box[2] > 173.0 and abs((box[2] - box[0]) - size[0]) < 1e-9
-    # and a group of 3 at one depth therefore makes an object
-    fits = find_objects(p, np.array([16.68, 16.65, 16.55]), 220.0, ObjectParams(), rng)
-    assert len(fits) == 1 and set(fits[0].point_idx.tolist()) == {0, 1, 2}
-
-
-def test_ransac_box_keeps_points_that_do_not_fit_out(rng):
-    p = np.array([[100.0, 50.0], [130.0, 50.0], [104.0, 52.0]])  # 30 px apart, box 20 px wide
-    box, inl = ransac_box(p, (20.0, 20.0), 60, rng)
-    assert inl.sum() == 2 and not inl[1]
-
-
 def test_two_objects_found_in_turn(rng):
     f = 300.0
     p_params = ObjectParams()
