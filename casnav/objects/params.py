@@ -27,6 +27,9 @@ class ObjectParams:
     # (session 15: also two points both at the evidence ceiling, moving_prob >= 0.985: F1 0.819 /
     # 0.872 / 0.843 -> 0.808 / 0.869 / 0.855 on 320x240 101-106, 0.890 -> 0.886 at 640x400 101+102,
     # measured with ransac_box's extent-centred hypotheses, since taken out)
+    # (session 15: when the best box at a depth holds too few points but that depth has a strong
+    # pair, dropping only the box's points and searching again: 0.794 / 0.846 -> 0.794 / 0.842 on
+    # 320x240 101+102 / 105+106)
     moving_memory_frames: int = 0         # a point flagged moving stays evidence this many frames
                                           # (by track id); 0 = only this frame's decision. Measured
                                           # (sim 101+102): 4 raises recall 0.37 -> 0.45 but false
@@ -179,7 +182,9 @@ class ObjectParams:
                                           # 0.617 -> 0.655 but static_walk false alarms 0 -> 15, 45/min;
                                           # 2 for detections of >= 10 points only: F1 +0.001, FA +3/min;
                                           # tentative tracks surviving 1 / 2 misses: F1 0.755 ->
-                                          # 0.751 / 0.758, FA 13.9 -> 15.0 / 16.1/min; re-measured
+                                          # 0.751 / 0.758, FA 13.9 -> 15.0 / 16.1/min (session 15,
+                                          # 1 miss: 0.794 / 0.846 -> 0.800 / 0.846 on 320x240
+                                          # 101+102 / 105+106, FA 8.6 -> 15.0/min); re-measured
                                           # in session 6: 2 gives F1 0.782 -> 0.776, FA 10.7 -> 31/min;
                                           # detections of >= 2 / 3 points >= 5 sigmas confirmed at 2 / 1
                                           # hits: F1 0.788 / 0.791, FA 12.9 / 16.1/min, delay unchanged)
