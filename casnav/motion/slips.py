@@ -24,6 +24,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from casnav.motion._mlesac_kernels import backproject
 from casnav.motion.egomotion import StereoGeometry
 from casnav.motion.params import MotionParams
 
@@ -39,8 +40,7 @@ def static_predictions(xy0_px: np.ndarray, disparity0_px: np.ndarray, step: np.n
     ok = np.isfinite(xy0[:, 0]) & np.isfinite(d0) & (d0 > 0)
     if not ok.any():
         return out
-    z = geom.fB / d0[ok]
-    X = np.column_stack(((xy0[ok, 0] - geom.cx) * z / geom.f_px, (xy0[ok, 1] - geom.cy) * z / geom.f_px, z))
+    X = backproject(np.ascontiguousarray(np.column_stack((xy0[ok], d0[ok]))), geom.f_px, geom.cx, geom.cy, geom.fB)
     Xc = X @ step[:3, :3].T + step[:3, 3]
     front = Xc[:, 2] > 0
     rows = np.flatnonzero(ok)[front]
