@@ -215,6 +215,8 @@ class MotionParams:
     moving_threshold: float = 0.5      # moving_prob above this = moving
     min_track_frames: int = 2          # frames a track must span before it is judged
     robust_reference: bool = False     # also judge from the frame midway in the window; the smaller residual counts
+                                       # (session 15, on: F1 0.794 / 0.846 -> 0.615 / 0.715 on 320x240 101+102 / 105+106,
+                                       # recall 0.681 -> 0.451 on 101+102; the static-walk event of 105 goes)
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
