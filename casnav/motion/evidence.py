@@ -13,6 +13,10 @@ r* = sqrt(2·dof·log k / (1 − 1/k²)) (2.7 sigmas for dof 3, k 3) accumulates
 flagged. The log-odds start at the prior, are clamped to [logit(min_prob), logit(max_prob)] so
 state changes stay quick, and a point is ``moving`` when its probability exceeds
 ``moving_threshold``. Tracks without a judgement this frame keep their log-odds.
+(Session 15: a heavy-tailed static model, Student-t with 5 degrees of freedom, against the
+persistent 2–2.5 σ residuals of near static surfaces, removed the static-walk event of 105 at
+320x240 but cut recall 0.681 -> 0.581 and F1 0.794 / 0.846 -> 0.718 / 0.739 on 101+102 /
+105+106.)
 
 A new track's log-odds start at ``prior_moving``, or at ``neighbour_prior_moving`` when it is born
 beside a track flagged moving in the last update (``birth_priors``): within
