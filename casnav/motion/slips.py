@@ -49,12 +49,9 @@ def static_predictions(xy0_px: np.ndarray, disparity0_px: np.ndarray, step: np.n
     return out
 
 
-def _patch_difference(a: np.ndarray, pa: np.ndarray, b: np.ndarray, pb: np.ndarray, side_px: int) -> float:
-    """Mean absolute grey-level difference between the side_px² patch of image a at pa and of b
-    at pb (bilinear, sub-pixel positions)."""
-    qa = cv2.getRectSubPix(a, (side_px, side_px), (float(pa[0]), float(pa[1]))).astype(np.float32)
-    qb = cv2.getRectSubPix(b, (side_px, side_px), (float(pb[0]), float(pb[1]))).astype(np.float32)
-    return float(np.abs(qa - qb).mean())
+def _patch(img: np.ndarray, centre_px: np.ndarray, side_px: int) -> np.ndarray:
+    """(side_px, side_px) float32 patch of img centred at centre_px (bilinear, sub-pixel)."""
+    return cv2.getRectSubPix(img, (side_px, side_px), (float(centre_px[0]), float(centre_px[1]))).astype(np.float32)
 
 
 def find_slips(prev_gray: np.ndarray, gray: np.ndarray, xy0_px: np.ndarray, xy1_px: np.ndarray,
@@ -90,7 +87,8 @@ def find_slips(prev_gray: np.ndarray, gray: np.ndarray, xy0_px: np.ndarray, xy1_
     for j, k in enumerate(cand):
         if not st[j, 0] or np.hypot(*(alt[j] - xy1[k])) < p.slip_min_sep_px:
             continue
-        own = _patch_difference(prev_gray, xy0[k], gray, xy1[k], side)
-        static = _patch_difference(prev_gray, xy0[k], gray, alt[j], side)
+        template = _patch(prev_gray, xy0[k], side)
+        own = np.abs(_patch(gray, xy1[k], side) - template).mean()  # mean absolute grey-level difference
+        static = np.abs(_patch(gray, alt[j], side) - template).mean()
         slipped[k] = static <= p.slip_match_ratio * own
     return slipped

@@ -238,7 +238,7 @@ class MotionTracker:
         """Forget the past of the tracks whose last step was a slip (``casnav.motion.slips``); the
         previous→current camera motion ``step`` (4, 4) predicts where a static point went."""
         win = self.window
-        if self.params.slip_sigmas <= 0 or len(win) == 0 or self.klt.prev_gray is None:
+        if len(win) == 0 or self.klt.prev_gray is None:  # find_slips itself is off at slip_sigmas 0
             return
         d0 = np.where(win.on_edge[:, -2], np.nan, win.disparity_px[:, -2])  # an edge point is no world point
         c = win.cov_px2
