@@ -2,7 +2,8 @@
 
 Shi–Tomasi corners are tracked frame to frame by pyramidal Lucas–Kanade (OpenCV); a track
 survives only if tracking back from the new frame lands within ``fb_max_error_px`` of where it
-started (forward–backward check). New corners are detected where the image has no tracks
+started (forward–backward check; ``fb_moving_max_error_px`` for the tracks the motion stage
+flags moving, ``set_moving``). New corners are detected where the image has no tracks
 (a mask around existing points) and, more densely, around focus points the motion stage names
 (``set_focus``: the points it currently believes move). Each track keeps its positions over the last ``window_frames``
 frames and, once the depth map of a frame is known, the disparity sampled at those positions.
@@ -148,6 +149,8 @@ class KLTTracker:
         self._since_detect = 0
         self._after_detect = 0  # tracks right after the last detection (what the image supports)
         self._focus = np.zeros((0, 2), np.float32)
+        self._moving_ids = np.zeros(0, np.int64)  # tracks checked with fb_moving_max_error_px (set_moving)
+        self.relaxed_ids = np.zeros(0, np.int64)  # tracks of the last frame kept only by that limit
         self._score: np.ndarray | None = None  # (H, W) float32 Shi–Tomasi score buffer
 
     def _lk(self, a: np.ndarray, b: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -168,16 +171,21 @@ class KLTTracker:
         win = self.window
         h, w = gray.shape
         p = self.p
+        self.relaxed_ids = np.zeros(0, np.int64)
         if self._prev is not None and len(win):
             p0 = np.ascontiguousarray(win.current_px.reshape(-1, 1, 2))
             p1, ok = self._lk(self._prev, gray, p0)
             q = p1.reshape(-1, 2)
             b = p.border_px
             ok &= (q[:, 0] >= b) & (q[:, 1] >= b) & (q[:, 0] < w - 1 - b) & (q[:, 1] < h - 1 - b)
+            relaxed = np.zeros(len(win), bool)
             if ok.any():  # forward-backward check of the tracks still alive (LK tracks each point alone)
                 p0r, st2 = self._lk(gray, self._prev, np.ascontiguousarray(p1[ok]))
                 fb = np.linalg.norm((p0r - p0[ok]).reshape(-1, 2), axis=1)
-                ok[ok] = st2 & (fb < p.fb_max_error_px)
+                limit = np.where(np.isin(win.ids[ok], self._moving_ids), p.fb_moving_max_error_px, p.fb_max_error_px)
+                relaxed[ok] = st2 & (fb >= p.fb_max_error_px) & (fb < limit)
+                ok[ok] = st2 & (fb < limit)
+            self.relaxed_ids = win.ids[relaxed]
             win.keep(ok)
             win.advance(q[ok], t_s, self._frames)
         else:
@@ -196,6 +204,12 @@ class KLTTracker:
         self.prev_gray = self._prev
         self._prev = gray.copy()
         self._frames += 1
+
+    def set_moving(self, track_ids: np.ndarray) -> None:
+        """Ids (M,) of the tracks whose next forward–backward check allows
+        ``fb_moving_max_error_px`` instead of ``fb_max_error_px`` (those the motion stage flags
+        moving); the tracks that pass only by it are ``relaxed_ids`` after the next ``track``."""
+        self._moving_ids = np.asarray(track_ids, np.int64).reshape(-1).copy()
 
     def set_focus(self, points_px: np.ndarray) -> None:
         """Points (M, 2) px around which the next frames get denser corners (e.g. the points the

@@ -64,6 +64,32 @@ class MotionParams:
                                        # longer: F1 0.786 / 0.841 -> 0.802 / 0.845 and 0.795 / 0.822 on 101+102 / 105+106,
                                        # the crossings' hits 32 + 42 -> 46 + 47 (1.0), but 4 / 1 new false-alarm events on the
                                        # static walks of 101 and 102: a static point falsely flagged also lives longer)
+    fb_moving_max_error_px: float = 1.0  # ... for a track flagged moving (moving_prob >= fb_moving_prob), on rigs where the
+                                       # LK window spans at least fb_moving_min_window_mrad: there a small mover carries a
+                                       # few corners whose windows straddle its contour, and the round trip of LK on a
+                                       # non-rigid, partly occluding target errs by more than 0.5 px (crossing s101 at
+                                       # 320x240: every one of the 17 tracks the person lost in frames 3-30 failed the
+                                       # check, median 1.0 px, so 1-2 flagged points lived at a time and no object formed
+                                       # for 1.6 s). Session 16, F1 / false alarms per min at 320x240 (with slide_sigmas 3):
+                                       # 0.794 / 8.6 -> 0.825 / 5.4 (101+102), 0.866 / 11.8 -> 0.870 / 10.7 (103+104),
+                                       # 0.846 / 19.3 -> 0.857 / 11.8 (105+106), no new static-scene event; crossing s101
+                                       # 0.711 -> 0.816. Variants (slide test against the default sigma_disparity_px):
+                                       # limit 0.8 / 1.2: 0.807 / 0.815 and 0.846 / 0.855 (101+102, 105+106); 1.5: two
+                                       # static-walk events
+    fb_moving_prob: float = 0.9        # moving_prob from which a track gets that limit (0.7: 0.822 / 0.853; 0.5 without the
+                                       # slide test: a static-walk event on s102)
+    # The relaxed limit only where the LK window spans at least this angle (lk_window_px / f_px, mrad; 0 = every rig):
+    # 9 px span 41 mrad on the 320x240 sim rig, 20 mrad at 640x400, where a person carries four times the corners and
+    # the limit (1.0 / 0.7 px, with the slide test) cost F1: 0.889 -> 0.889 / 0.888 (101+102), 0.926 -> 0.917 (103+104),
+    # 0.908 -> 0.893 / 0.903 (105+106), tracks on the far side of a car or a walker kept alive as movers
+    # (the person's lost tracks there failed by 2.4 px, median: beyond any limit that keeps the check meaningful)
+    fb_moving_min_window_mrad: float = 30.0
+    slide_sigmas: float = 3.0          # a track that passed only by the relaxed limit and whose disparity now differs from
+                                       # its last by more than this many sigmas (or is unknown) slid across a depth edge
+                                       # onto the scene behind: it is dropped (0 = never; without it, a mover's slid tracks
+                                       # made false objects behind it: with the relaxed limit at 640x400, F1 0.881 / 0.894
+                                       # without the test against 0.889 / 0.893 with it (101+102, 105+106); at 320x240
+                                       # 2 / 5 sigmas did as 3: 0.824 / 0.823, 0.857 / 0.857)
     # (a second opinion on each new track's first step, against periodic texture: LK again over 1 level from where
     # the established tracks' median motion puts it, taking that match (or dropping the track) when it lands
     # >= fb_max_error_px away with a smaller patch difference. It removed the static-walk false alarm of seed 102
@@ -231,6 +257,11 @@ class MotionParams:
             raise ValueError(f"MotionParams.confidence must be in (0, 1), got {self.confidence}")
         if self.edge_points not in EDGE_MODES:
             raise ValueError(f"MotionParams.edge_points must be one of {EDGE_MODES}, got {self.edge_points!r}")
+        if not self.fb_moving_max_error_px >= self.fb_max_error_px:
+            raise ValueError(f"MotionParams.fb_moving_max_error_px ({self.fb_moving_max_error_px}) must be >= "
+                             f"fb_max_error_px ({self.fb_max_error_px}): it relaxes the check for moving tracks")
+        if not 0.0 <= self.fb_moving_prob <= 1.0:
+            raise ValueError(f"MotionParams.fb_moving_prob must be in [0, 1], got {self.fb_moving_prob}")
         if not self.either_side_max_window_mrad >= 0.0:
             raise ValueError(f"MotionParams.either_side_max_window_mrad must be >= 0, got {self.either_side_max_window_mrad}")
         if not 0.0 < self.min_prob < self.prior_moving < self.max_prob < 1.0:
@@ -241,7 +272,9 @@ class MotionParams:
         ranges = (  # (value, lowest allowed, strictly above it) for counts, sizes and sigmas
             ("max_tracks", 0, False), ("corner_block_px", 1, False), ("lk_window_px", 3, False),
             ("lk_levels", 0, False), ("lk_max_iterations", 1, False), ("lk_epsilon_px", 0.0, True),
-            ("fb_max_error_px", 0.0, True), ("border_px", 0.0, False), ("slip_sigmas", 0.0, False),
+            ("fb_max_error_px", 0.0, True), ("fb_moving_max_error_px", 0.0, True),
+            ("fb_moving_min_window_mrad", 0.0, False), ("slide_sigmas", 0.0, False),
+            ("border_px", 0.0, False), ("slip_sigmas", 0.0, False),
             ("slip_match_ratio", 0.0, True), ("slip_min_sep_px", 0.0, False), ("replenish_every_frames", 1, False),
             ("corner_min_distance_px", 0.0, False), ("focus_min_distance_px", 0.0, False),
             ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),

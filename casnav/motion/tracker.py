@@ -29,7 +29,11 @@ coming closer needs more frames of evidence, while near points are judged over t
 alarms with it).
 
 A track whose last step the camera motion explains better than LK's own match — a slip onto
-the next repeat of periodic texture — forgets its past before it is judged (``slips``).
+the next repeat of periodic texture — forgets its past before it is judged (``slips``). On a
+low-resolution rig (``relaxed_fb_check``) a track flagged moving passes the next forward–backward
+check within ``fb_moving_max_error_px``, since a small mover's few corners straddle its contour;
+one that passes only so and whose disparity then jumps slid onto what lies behind it, and is
+dropped (``slid_tracks``).
 
 Points on depth edges (``MotionParams.edge_*``): a KLT corner whose window straddles an occluding
 contour is no world point (T-junctions slide as the camera moves). It is left out of the
@@ -119,6 +123,30 @@ def either_side_judgement(params: MotionParams, f_px: float) -> bool:
     return bool(params.edge_either_side or window_mrad < params.either_side_max_window_mrad)
 
 
+def relaxed_fb_check(params: MotionParams, f_px: float) -> bool:
+    """Whether tracks flagged moving get the forward–backward limit ``fb_moving_max_error_px``:
+    on rigs of focal length ``f_px`` px where the LK window spans at least
+    ``fb_moving_min_window_mrad`` (a low-resolution camera, on which a small mover carries few
+    corners; 0 = every rig)."""
+    window_mrad = 1000.0 * params.lk_window_px / float(f_px)
+    return bool(params.fb_moving_max_error_px > params.fb_max_error_px
+                and window_mrad >= params.fb_moving_min_window_mrad)
+
+
+def slid_tracks(relaxed: np.ndarray, disparity_prev_px: np.ndarray, sigma_prev_px: np.ndarray,
+                disparity_px: np.ndarray, sigma_px: np.ndarray, sigmas: float) -> np.ndarray:
+    """(N,) bool: the tracks that passed the forward–backward check only by the relaxed limit
+    (``relaxed`` (N,) bool) and whose disparity (N,) px now differs from the previous frame's by
+    more than ``sigmas`` times the two frames' sigmas (N,) px in quadrature, or cannot be compared
+    (either unknown): they slid across a depth edge onto what lies behind. ``sigmas`` 0 = none."""
+    relaxed = np.asarray(relaxed, bool)
+    if sigmas <= 0 or not relaxed.any():
+        return np.zeros(relaxed.shape, bool)
+    with np.errstate(invalid="ignore"):
+        same = np.abs(np.asarray(disparity_px, np.float64) - disparity_prev_px) <= sigmas * np.hypot(sigma_prev_px, sigma_px)
+    return relaxed & ~same
+
+
 def near_window_start(window_frames: int, params: MotionParams) -> int:
     """First window column a near track may be judged from (0 = the whole window)."""
     nw = params.near_window_frames
@@ -161,6 +189,7 @@ class MotionTracker:
         self.klt = KLTTracker(params)
         self.evidence = TrackEvidence(params)
         self.either_side = either_side_judgement(params, rig.f_px)
+        self.relax_fb = relaxed_fb_check(params, rig.f_px)
         self.reset()
 
     def reset(self) -> None:
@@ -204,8 +233,15 @@ class MotionTracker:
         cur = win.current_px
         d = sample_disparity(depth.disparity_px, depth.confidence, cur, p.min_confidence,
                              p.max_disparity_spread_px, p.min_disparity_px)
+        sd = self._sigma_disparity(depth, cur, d)
+        if len(self.klt.relaxed_ids):
+            slid = slid_tracks(np.isin(win.ids, self.klt.relaxed_ids), win.disparity_px[:, -2],
+                               win.sigma_disparity_px[:, -2], d, sd, p.slide_sigmas)
+            if slid.any():
+                win.keep(~slid)
+                cur, d, sd = win.current_px, d[~slid], sd[~slid]
         win.disparity_px[:, -1] = d
-        win.sigma_disparity_px[:, -1] = self._sigma_disparity(depth, cur, d)
+        win.sigma_disparity_px[:, -1] = sd
         on = on_depth_edge(depth.disparity_px, cur, p.edge_radius_px, p.edge_disparity_px, p.edge_invalid)
         win.on_edge[:, -1] = on
         if on.any():
@@ -226,6 +262,7 @@ class MotionTracker:
         prob = self.evidence.update(win.ids, fit.r2, fit.dof, prior)
         moving = self.evidence.is_moving(prob)
         self.klt.set_focus(cur[prob > p.focus_prob])
+        self.klt.set_moving(win.ids[prob >= p.fb_moving_prob] if self.relax_fb else np.zeros(0, np.int64))
         with np.errstate(divide="ignore", invalid="ignore"):
             depth_m = (self.geom.fB / d).astype(np.float32)
             residual = np.sqrt(fit.r2 / fit.dof).astype(np.float32)

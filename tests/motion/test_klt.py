@@ -128,3 +128,48 @@ def test_focus_adds_dense_corners_only_around_focus_points(rng):
     dd = np.linalg.norm(pts[new][:, None] - pts[None], axis=2)
     dd[dd == 0] = np.inf
     assert dd.min() >= 2.5  # spacing honoured (tracks drift slightly after detection)
+
+
+def _stub_lk(kt: KLTTracker, step_px: float, round_trip_error_px: np.ndarray):
+    """Replace the tracker's LK by a fake one: forward moves every point by step_px in x; the
+    backward pass lands round_trip_error_px (N,) px (in y) from where each point started."""
+    def lk(a, b, pts):
+        q = pts.reshape(-1, 2).astype(np.float32)
+        if lk.forward:
+            out = q + np.float32([step_px, 0])
+        else:
+            out = q - np.float32([step_px, 0]) + np.column_stack((np.zeros(len(q)), lk.err[: len(q)])).astype(np.float32)
+        lk.forward = not lk.forward
+        return out.reshape(-1, 1, 2), np.ones(len(q), bool)
+    lk.forward, lk.err = True, np.asarray(round_trip_error_px, np.float32)
+    kt._lk = lk
+
+
+def test_tracks_flagged_moving_get_the_relaxed_forward_backward_limit(rng):
+    p = MotionParams(max_tracks=200, replenish_every_frames=100, replenish_below=0.0)
+    assert p.fb_max_error_px < 0.8 < p.fb_moving_max_error_px < 1.2
+    kt = KLTTracker(p)
+    a = shifted(texture(rng), -50, -50).astype(np.uint8)
+    kt.track(a, 0.0)
+    ids = kt.window.ids.copy()
+    n = len(ids)
+    assert n > 40
+    err = np.full(n, 0.8)  # a round trip between the two limits ...
+    err[: n // 4] = 1.2    # ... and beyond both
+    err[n // 4: n // 2] = 0.1  # ... and within both
+    moving = ids[::2]
+    kt.set_moving(moving)
+    _stub_lk(kt, 0.0, err)  # (no step: no track leaves the image)
+    kt.track(a, 1 / 15)
+    alive = set(kt.window.ids.tolist())
+    flagged = np.isin(ids, moving)
+    for k, i in enumerate(ids):
+        expected = err[k] < 0.5 or (flagged[k] and err[k] < 1.0)
+        assert (int(i) in alive) == expected, (k, err[k], flagged[k])
+    # the tracks alive only thanks to the relaxed limit are reported (the slide test looks at them)
+    np.testing.assert_array_equal(np.sort(kt.relaxed_ids), np.sort(ids[flagged & (err == 0.8)]))
+    kt.set_moving(np.zeros(0, np.int64))  # nothing flagged: the ordinary limit for all
+    _stub_lk(kt, 0.0, np.full(len(kt.window), 0.8))
+    kt.track(a, 2 / 15)
+    assert len(kt.window.ids) == 0 or not np.isin(kt.window.ids, ids).any()
+    assert len(kt.relaxed_ids) == 0

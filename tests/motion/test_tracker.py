@@ -225,3 +225,60 @@ def test_poses_stay_rigid_over_a_long_stream_with_cuts_and_dropped_frames():
             worst = max(worst, float(np.abs(R @ R.T - np.eye(3)).max()))
             assert np.abs(pose[:3, 3]).max() < 1e3
     assert worst < 1e-9
+
+
+def test_relaxed_forward_backward_check_follows_the_rigs_angular_resolution():
+    from casnav.motion.tracker import relaxed_fb_check
+    from casnav.rig import Rig
+
+    p = MotionParams()  # LK window 9 px, from 30 mrad
+    assert relaxed_fb_check(p, 220.0)  # 41 mrad: the 320x240 sim rig
+    assert not relaxed_fb_check(p, 440.0)  # 20 mrad: the OAK-D at 640x400
+    assert relaxed_fb_check(MotionParams(fb_moving_min_window_mrad=0.0), 440.0)
+    assert not relaxed_fb_check(MotionParams(fb_moving_max_error_px=0.5), 220.0)  # = the ordinary limit: off
+    assert relaxed_fb_check(p, 1000.0 * 9 / 30.1) and not relaxed_fb_check(p, 1000.0 * 9 / 29.9)
+    oak = Rig.from_rectified(f_px=440.0, cx=320.0, cy=200.0, baseline_m=0.075, width=640, height=400)
+    assert MotionTracker(RIG).relax_fb and not MotionTracker(oak).relax_fb
+    with pytest.raises(ValueError, match="fb_moving_max_error_px"):
+        MotionParams(fb_moving_max_error_px=0.4)
+    with pytest.raises(ValueError, match="fb_moving_prob"):
+        MotionParams(fb_moving_prob=1.5)
+    with pytest.raises(ValueError, match="slide_sigmas"):
+        MotionParams(slide_sigmas=-1.0)
+
+
+def test_slid_tracks_are_the_relaxed_ones_whose_depth_jumped():
+    from casnav.motion.tracker import slid_tracks
+
+    relaxed = np.array([True, True, True, True, False])
+    prev = np.array([2.0, 2.0, np.nan, 2.0, 2.0])
+    now = np.array([2.1, 3.5, 2.0, np.nan, 9.0])
+    s = np.full(5, 0.2)
+    # 0.1 px is within 3 sigmas of 0.28 px; 1.5 px is not; unknown depth cannot show continuity;
+    # a track the ordinary limit passed is never tested
+    np.testing.assert_array_equal(slid_tracks(relaxed, prev, s, now, s, 3.0), [False, True, True, True, False])
+    assert not slid_tracks(relaxed, prev, s, now, s, 0.0).any()  # 0 = off
+    assert slid_tracks(relaxed, prev, s, now, s, 5.0)[1] and not slid_tracks(relaxed, prev, s, now, s, 6.0)[1]
+
+
+def test_tracker_drops_relaxed_tracks_that_slid_and_flags_the_moving_for_the_next_check():
+    p = MotionParams(max_tracks=300)
+    mt = MotionTracker(RIG, p, seed=3)
+    frames = list(two_planes_and_a_mover(0, 8, MOVER_PX, CAM_TX))
+    for k, (gray, depth, _) in enumerate(frames[:-1]):
+        mt.track(gray, k / 15)
+        est = mt.classify(depth)
+    assert mt.relax_fb  # the 160x120 test rig: a 9 px window spans 82 mrad
+    np.testing.assert_array_equal(np.sort(mt.klt._moving_ids), np.sort(est.track_ids[est.moving_prob >= p.fb_moving_prob]))
+    gray, depth, _ = frames[-1]
+    mt.track(gray, 7 / 15)
+    win = mt.window
+    old = np.flatnonzero(np.isfinite(win.disparity_px[:, -2]))[:2]
+    assert old.size == 2
+    ids = win.ids[old].copy()
+    mt.klt.relaxed_ids = ids  # as if both passed the check only by the relaxed limit ...
+    win.disparity_px[old[0], -2] += 2.0  # ... and the first was on a surface 2 px nearer a frame ago
+    n = len(win)
+    est = mt.classify(depth)
+    assert ids[0] not in est.track_ids and ids[1] in est.track_ids
+    assert len(est.track_ids) == n - 1 and est.points_px.shape == (n - 1, 2)
