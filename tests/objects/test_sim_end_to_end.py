@@ -105,17 +105,19 @@ def test_real_motion_finds_the_walker_ahead():
     assert s.approach_scored == 0 or s.approach_accuracy >= 0.9, s.to_dict()  # walking ahead: not approaching
 
 
-def run_full_chain(name, seed, seconds, size=(320, 240), first_hit=None):
+def run_full_chain(name, seed, seconds, size=(320, 240), first_hit=None, motion_params=None):
     """Dense depth (DepthEstimator) -> MotionTracker -> ObjectTracker on a rendered clip of
     ``size`` (width, height) px. ``first_hit``: a list that receives the ground-truth depth (m)
-    of the first moving object matched by a reported box (IoU >= 0.3), if any."""
+    of the first moving object matched by a reported box (IoU >= 0.3), if any.
+    ``motion_params``: MotionParams of the motion stage (None = the defaults)."""
+    from casnav.motion.params import MotionParams
     from casnav.motion.tracker import MotionTracker
     from casnav.objects.tracking import box_iou
     from casnav.stereo.depth import DepthEstimator
 
     clip = sim_render.render_scenario(name, seed=seed, seconds=seconds, width=size[0], height=size[1])
     depth_stage = DepthEstimator(clip.rig)
-    motion = MotionTracker(clip.rig, seed=0)
+    motion = MotionTracker(clip.rig, motion_params or MotionParams(), seed=0)
     tracker = ObjectTracker(clip.rig, seed=0)
     records = []
     try:
@@ -156,3 +158,20 @@ def test_oak_resolution_sees_the_approaching_car_farther_away():
     # (its false positives: one track on the background just right of the car, at its depth
     # edge, 4-7 frames depending on the depth stage's exact maps; precision 0.86-0.92)
     assert oak.precision >= 0.85, oak.to_dict()
+
+
+def test_moving_tracks_survive_a_looser_round_trip_so_a_crossing_person_is_found_sooner():
+    """crossing seed 101 at 320x240: the person's few corners straddle its silhouette and fail
+    the 0.5 px forward-backward check after 1-3 frames. With the 1.0 px limit for tracks flagged
+    moving it was matched in 46 frames from 0.67 s after entering the warning range, against 32
+    frames from 1.6 s with the strict check."""
+    from dataclasses import replace
+
+    from casnav.motion.params import MotionParams
+
+    loose = run_full_chain("crossing", seed=101, seconds=4.0)
+    strict = run_full_chain("crossing", seed=101, seconds=4.0,
+                            motion_params=replace(MotionParams(), fb_moving_max_error_px=0.5))
+    assert loose.tp >= 40 and loose.tp >= strict.tp + 10, (loose.to_dict(), strict.to_dict())
+    assert loose.median_delay_s <= 1.0 < strict.median_delay_s, (loose.to_dict(), strict.to_dict())
+    assert loose.fp <= 2, loose.to_dict()
