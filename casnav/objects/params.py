@@ -33,7 +33,12 @@ class ObjectParams:
     moving_memory_frames: int = 0         # a point flagged moving stays evidence this many frames
                                           # (by track id); 0 = only this frame's decision. Measured
                                           # (sim 101+102): 4 raises recall 0.37 -> 0.45 but false
-                                          # alarms 33 -> 46/min, so it is off
+                                          # alarms 33 -> 46/min, so it is off. (Session 16: a point
+                                          # flagged at moving_prob >= 0.9 whose track was lost kept as
+                                          # evidence one more frame, at its last position plus its last
+                                          # step, objects needing 2 live points: F1 0.794 / 0.866 / 0.846
+                                          # -> 0.796 / 0.867 / 0.848 at 320x240 101-106, 0.889 / 0.908 ->
+                                          # 0.894 / 0.899 at 640x400 101+102 / 105+106; not kept)
     max_objects: int = 6                  # objects extracted per frame (re-applied to box outliers)
 
     # --- mode depth (histogram of log-depth) ----------------------------------------------------
