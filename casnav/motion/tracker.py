@@ -115,12 +115,16 @@ def texture_disparity_sigma(gray: np.ndarray, pts: np.ndarray, window_px: int, f
     return np.fmax(np.nan_to_num(s, nan=np.inf, posinf=np.inf), floor_px)
 
 
+def lk_window_mrad(params: MotionParams, f_px: float) -> float:
+    """Angle the LK window spans on a rig of focal length ``f_px`` px, mrad."""
+    return 1000.0 * params.lk_window_px / float(f_px)
+
+
 def either_side_judgement(params: MotionParams, f_px: float) -> bool:
     """Whether edge tracks are judged by either side (``edge_either_side``): when the option is
     set, or when the LK window spans less than ``either_side_max_window_mrad`` on a rig of focal
     length ``f_px`` px (a high-resolution camera such as the OAK-D at 640x400)."""
-    window_mrad = 1000.0 * params.lk_window_px / float(f_px)
-    return bool(params.edge_either_side or window_mrad < params.either_side_max_window_mrad)
+    return bool(params.edge_either_side or lk_window_mrad(params, f_px) < params.either_side_max_window_mrad)
 
 
 def relaxed_fb_check(params: MotionParams, f_px: float) -> bool:
@@ -128,9 +132,8 @@ def relaxed_fb_check(params: MotionParams, f_px: float) -> bool:
     on rigs of focal length ``f_px`` px where the LK window spans at least
     ``fb_moving_min_window_mrad`` (a low-resolution camera, on which a small mover carries few
     corners; 0 = every rig)."""
-    window_mrad = 1000.0 * params.lk_window_px / float(f_px)
     return bool(params.fb_moving_max_error_px > params.fb_max_error_px
-                and window_mrad >= params.fb_moving_min_window_mrad)
+                and lk_window_mrad(params, f_px) >= params.fb_moving_min_window_mrad)
 
 
 def slid_tracks(relaxed: np.ndarray, disparity_prev_px: np.ndarray, sigma_prev_px: np.ndarray,
@@ -143,7 +146,8 @@ def slid_tracks(relaxed: np.ndarray, disparity_prev_px: np.ndarray, sigma_prev_p
     if sigmas <= 0 or not relaxed.any():
         return np.zeros(relaxed.shape, bool)
     with np.errstate(invalid="ignore"):
-        same = np.abs(np.asarray(disparity_px, np.float64) - disparity_prev_px) <= sigmas * np.hypot(sigma_prev_px, sigma_px)
+        step = np.abs(np.asarray(disparity_px, np.float64) - disparity_prev_px)
+        same = step <= sigmas * np.hypot(sigma_prev_px, sigma_px)
     return relaxed & ~same
 
 
