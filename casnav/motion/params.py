@@ -47,7 +47,8 @@ class MotionParams:
                                          # (5: recall 0.61→0.67 but false alarms 15→31/min)
     corner_block_px: int = 5           # Shi–Tomasi structure-tensor window, px
     lk_window_px: int = 9              # Lucas–Kanade window side, px (7: e2e F1 0.782 -> 0.708, false alarms 10.7 -> 16.1 per min;
-                                       # 15 at 640x400: F1 0.850 -> 0.805)
+                                       # 15 at 640x400: F1 0.850 -> 0.805; session 16, 7 / 11 px for the tracks flagged moving
+                                       # only, at 320x240: 0.825 / 0.857 -> 0.818 / 0.841 and 0.796 / 0.848 on 101+102 / 105+106)
     lk_levels: int = 3                 # pyramid levels above the base image (starting instead where the camera's last
                                        # motion puts a static point, over 1 / 2 levels, failures retried over all:
                                        # e2e F1 0.782 -> 0.744-0.770, false alarms 10.7 -> 12.9-20.4 per min;
@@ -58,7 +59,9 @@ class MotionParams:
                                        # (0.03 / 0.05: 13 / 19 % less LK time, points within 0.002 / 0.004 px (median);
                                        # 0.03: F1 0.786 / 0.847 / 0.841 -> 0.792 / 0.844 / 0.849 at 320x240 on 101-106,
                                        # but 0.922 / 0.903 -> 0.911 / 0.890 on 103-106 at 640x400; 0.05: 0.829 on 103+104)
-    fb_max_error_px: float = 0.5       # forward–backward check: max round-trip error, px
+    fb_max_error_px: float = 0.5       # forward–backward check: max round-trip error, px (session 16, with the relaxed limit
+                                       # below for moving tracks, 0.4 / 0.35 at 320x240: 0.825 / 0.857 -> 0.790 / 0.832 and
+                                       # 0.781 / 0.844 on 101+102 / 105+106)
                                        # (0.7 / 1.0: e2e recall 0.632 -> 0.655 / 0.662 but false alarms 13.9 -> 20.4 / 21.4 per min;
                                        # 1.0 / 0.7 only for tracks flagged moving, so that a walking person's corners live
                                        # longer: F1 0.786 / 0.841 -> 0.802 / 0.845 and 0.795 / 0.822 on 101+102 / 105+106,
