@@ -85,7 +85,10 @@ class MotionParams:
     # 9 px span 41 mrad on the 320x240 sim rig, 20 mrad at 640x400, where a person carries four times the corners and
     # the limit (1.0 / 0.7 px, with the slide test) cost F1: 0.889 -> 0.889 / 0.888 (101+102), 0.926 -> 0.917 (103+104),
     # 0.908 -> 0.893 / 0.903 (105+106), tracks on the far side of a car or a walker kept alive as movers
-    # (the person's lost tracks there failed by 2.4 px, median: beyond any limit that keeps the check meaningful)
+    # (the person's lost tracks there failed by 2.4 px, median: beyond any limit that keeps the check meaningful).
+    # Instead of this gate, the relaxed limit on every rig but only for flagged tracks with fewer than 4 flagged
+    # neighbours within 0.5 m (a mover carried by few tracks): 640x400 0.890 / 0.906 on 101+102 / 105+106 (0.889 /
+    # 0.908 without any), 320x240 0.817 / 0.852 (0.825 / 0.857 with the gate)
     fb_moving_min_window_mrad: float = 30.0
     slide_sigmas: float = 3.0          # a track that passed only by the relaxed limit and whose disparity now differs from
                                        # its last by more than this many sigmas (or is unknown) slid across a depth edge
