@@ -95,7 +95,9 @@ class MotionParams:
                                        # onto the scene behind: it is dropped (0 = never; without it, a mover's slid tracks
                                        # made false objects behind it: with the relaxed limit at 640x400, F1 0.881 / 0.894
                                        # without the test against 0.889 / 0.893 with it (101+102, 105+106); at 320x240
-                                       # 2 / 5 sigmas did as 3: 0.824 / 0.823, 0.857 / 0.857)
+                                       # 2 / 5 sigmas did as 3: 0.824 / 0.823, 0.857 / 0.857; the test on every track flagged
+                                       # moving, relaxed or not: 0.746 / 0.827 at 320x240, 0.887 / 0.901 at 640x400 against
+                                       # 0.889 / 0.908 -- a mover's own disparity jumps often)
     # (a second opinion on each new track's first step, against periodic texture: LK again over 1 level from where
     # the established tracks' median motion puts it, taking that match (or dropping the track) when it lands
     # >= fb_max_error_px away with a smaller patch difference. It removed the static-walk false alarm of seed 102
