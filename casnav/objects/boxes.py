@@ -90,6 +90,21 @@ def prior_size_px(depth_m: float, f_px: float, params: ObjectParams = ObjectPara
     return params.prior_width_m * f_px / depth_m, params.prior_height_m * f_px / depth_m
 
 
+def size_depth_m(depth_m: float, params: ObjectParams = ObjectParams(), fb_px_m: float | None = None,
+                 sigma_disparity_px: float | None = None) -> float:
+    """Depth, metres, at which the size prior of an object whose mode depth is ``depth_m`` is taken:
+    ``size_disparity_sigmas`` disparity sigmas nearer (d = fB/Z + k·σ_d). A far object's depth is
+    uncertain by σ_d/d (25 % at 1 px of disparity), and a box sized at an overestimated depth is
+    smaller than the object: the points on its far corners fall outside. Near objects, whose
+    disparity is large, keep their size. fb_px_m None (no stereo) or k = 0: ``depth_m`` itself.
+    sigma_disparity_px: the points' disparity sigma, px; None = ``point_disparity_sigma_px``."""
+    k = params.size_disparity_sigmas
+    if fb_px_m is None or fb_px_m <= 0 or k <= 0:
+        return depth_m
+    sd = params.point_disparity_sigma_px if sigma_disparity_px is None else sigma_disparity_px
+    return fb_px_m / (fb_px_m / depth_m + k * sd)
+
+
 def inside_box(points_px: np.ndarray, box) -> np.ndarray:
     """(N,) bool: points (N, 2) px inside box (x0, y0, x1, y1), x1/y1 exclusive."""
     x0, y0, x1, y1 = box
@@ -180,7 +195,8 @@ def find_objects(points_px: np.ndarray, depth_m: np.ndarray, f_px: float,
             alive[near] = False
             remaining = np.flatnonzero(alive)
             continue
-        box, inl = ransac_box(p[near], prior_size_px(zm, f_px, params), params.ransac_iterations, rng)
+        box, inl = ransac_box(p[near], prior_size_px(size_depth_m(zm, params, fb, sd), f_px, params),
+                              params.ransac_iterations, rng)
         members = near[inl]
         if not enough(members):
             alive[near] = False  # scattered points at this depth: no object

@@ -132,3 +132,25 @@ def test_a_negative_pair_residual_is_refused():
 def test_counts_below_one_are_refused(field):
     with pytest.raises(ValueError, match=field):
         replace(ObjectParams(), **{field: 0})
+
+
+def test_far_object_box_is_sized_at_the_near_end_of_its_depth_noise(rng):
+    # a car at 18 m (f 220 px, B 0.075 m: disparity 0.92 px) keeping three flagged corners, two at
+    # its left end: sized at its mode depth (19.6 px wide) the box around their centroid misses the
+    # right one; sized 1 disparity sigma nearer (14.1 m, 24.9 px) it holds all three
+    from casnav.objects.boxes import size_depth_m
+
+    f, b, sd = 220.0, 0.075, 0.25
+    pts = np.array([[100.0, 110.0], [102.0, 118.0], [119.0, 114.0]])
+    z = np.array([18.0, 18.2, 17.9])
+    at_mode = ObjectParams(size_disparity_sigmas=0.0)
+    assert find_objects(pts, z, f, at_mode, rng, baseline_m=b, sigma_disparity_px=sd) == []
+    fits = find_objects(pts, z, f, ObjectParams(), rng, baseline_m=b, sigma_disparity_px=sd)
+    assert len(fits) == 1 and sorted(fits[0].point_idx.tolist()) == [0, 1, 2]
+    zs = size_depth_m(18.0, ObjectParams(), f * b, sd)
+    assert abs(f * b / zs - (f * b / 18.0 + sd)) < 1e-12
+    # a near object keeps its size within sigma_d / d (4.5 % at 3 m), and no stereo means the mode
+    assert 0.95 < size_depth_m(3.0, ObjectParams(), f * b, sd) / 3.0 < 1.0
+    assert size_depth_m(18.0, ObjectParams()) == 18.0
+    with pytest.raises(ValueError, match="size_disparity_sigmas"):
+        ObjectParams(size_disparity_sigmas=-1.0)

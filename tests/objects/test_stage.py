@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import cv2
 import pytest
 import numpy as np
@@ -295,11 +297,14 @@ def test_ground_seed_disparity_bound_follows_the_height_precision():
 
 
 def test_two_halves_of_a_far_object_are_one_object(rng):
-    # two parts at 14 m, 0.8 m apart (more than merge_gap_m, less than join_gap_m), moving together
+    # two parts at 14 m, 0.8 m apart (less than join_gap_m), moving together, whose size-prior
+    # boxes, sized at the mode depth, stay more than merge_gap_m apart (sized 1 disparity sigma
+    # nearer, size_disparity_sigmas, they are 0.42 m apart and one detection holds both)
     halves = [synth.Mover(x_m=x, z_m=14.0, width_m=1.4, height_m=1.4, vx_mps=-1.5, n_points=12)
               for x in (-1.1, 1.1)]
-    joined = run(halves, 8, rng=rng)[-1]
-    apart = run(halves, 8, rng=np.random.default_rng(5), params=ObjectParams(join_adjacent_tracks=False))[-1]
+    at_mode = ObjectParams(size_disparity_sigmas=0.0)
+    joined = run(halves, 8, rng=rng, params=at_mode)[-1]
+    apart = run(halves, 8, rng=np.random.default_rng(5), params=replace(at_mode, join_adjacent_tracks=False))[-1]
     assert len(apart[1].objects) == 2
     t, frame, truth, _ = joined
     assert len(frame.objects) == 1
