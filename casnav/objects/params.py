@@ -67,7 +67,11 @@ class ObjectParams:
     prior_width_m: float = 1.6            # RANSAC window width, m: a car head-on; wider movers merge
                                           # (1.2: F1 0.755 -> 0.714, sim 101+102; 2.0 / 2.5 with the
                                           # ground plane: F1 0.781 -> 0.789 / 0.784 but false alarms
-                                          # 9.6 -> 13.9 / 16.1 per min)
+                                          # 9.6 -> 13.9 / 16.1 per min; session 18, with
+                                          # size_disparity_sigmas, 1.8: 320x240 101-108 F1 0.841 /
+                                          # 0.880 / 0.860 / 0.850 -> 0.845 / 0.887 / 0.866 / 0.845,
+                                          # false alarms on 107+108 19.3 -> 22.5 per min, 640x400
+                                          # 0.900 / 0.909 unchanged on 101+102 / 105+106: not kept)
     prior_height_m: float = 1.8           # RANSAC window height, m
     max_width_m: float = 5.5              # largest object (a car side-on); bounds mask growth, m
     max_height_m: float = 3.0             # largest object height (van, bus front), m
