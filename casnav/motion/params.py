@@ -43,6 +43,10 @@ class MotionParams:
     # ---------------------------------------------------------------- KLT tracks
     max_tracks: int = 500              # upper bound on simultaneously tracked points
     corner_quality: float = 0.01       # Shi–Tomasi quality level (fraction of the best corner score)
+                                       # (session 18, 0.003, for more corners on a dark far car: F1
+                                       # 0.841 / 0.860 -> 0.784 / 0.784 at 320x240 on 101+102 / 105+106,
+                                       # false alarms 7.5 / 9.6 -> 25.7 / 28.9 per min: weak corners
+                                       # slip and are flagged)
     corner_min_distance_px: float = 7.0  # minimum spacing of corners, and radius of "already tracked"
                                          # (5: recall 0.61→0.67 but false alarms 15→31/min)
     corner_block_px: int = 5           # Shi–Tomasi structure-tensor window, px
