@@ -63,7 +63,8 @@ class ObjectParams:
                                           # 0.841 / 0.835 (car_approach s101 0.619 -> 0.792), 103+104
                                           # 0.870 -> 0.880, 105+106 0.857 -> 0.860, 107+108 0.842 ->
                                           # 0.850; 640x400 0.889 -> 0.900, 0.926 -> 0.922, 0.908 ->
-                                          # 0.909; no static-scene event came or went
+                                          # 0.909; no static-scene event came or went (the mask's
+                                          # growth window sized the same way: F1 unchanged)
     prior_width_m: float = 1.6            # RANSAC window width, m: a car head-on; wider movers merge
                                           # (1.2: F1 0.755 -> 0.714, sim 101+102; 2.0 / 2.5 with the
                                           # ground plane: F1 0.781 -> 0.789 / 0.784 but false alarms
@@ -212,7 +213,10 @@ class ObjectParams:
                                           # 101+102 / 105+106, FA 8.6 -> 15.0/min); re-measured
                                           # in session 6: 2 gives F1 0.782 -> 0.776, FA 10.7 -> 31/min;
                                           # detections of >= 2 / 3 points >= 5 sigmas confirmed at 2 / 1
-                                          # hits: F1 0.788 / 0.791, FA 12.9 / 16.1/min, delay unchanged)
+                                          # hits: F1 0.788 / 0.791, FA 12.9 / 16.1/min, delay unchanged;
+                                          # session 18, tentative tracks beyond 11 m surviving one
+                                          # miss, for a far car's flickering detections: 0.841 / 0.860
+                                          # -> 0.836 / 0.859 on 101+102 / 105+106, FA 7.5 -> 10.7/min)
     max_missed: int = 4                   # frames a track survives unmatched (coasting), then dropped
     duplicate_overlap: float = 0.6        # a reported track whose box lies this much (fraction of the
                                           # smaller box) inside a better track's, at a compatible
