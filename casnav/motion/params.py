@@ -215,6 +215,12 @@ class MotionParams:
                                        # for errors of the fitted motion: e2e F1 0.782 -> 0.770 / 0.742 at 320x240, 0.850 ->
                                        # 0.861 / 0.865 at 640x400; the fit's own Cramér–Rao covariance adds only 0.02-0.08
                                        # of a point's variance (median), at most ~0.6)
+                                       # (session 18: plus g^2 fb^2 / 2 in each frame, fb its forward-backward round trip,
+                                       # px -- a deforming patch, e.g. a near wall at the image edge walked past, drifts
+                                       # under LK's translation model: g = 1 / 2 / 4 at 320x240 F1 0.841 -> 0.845 / 0.847 /
+                                       # 0.832 on 101+102, g = 2 0.880 / 0.860 / 0.850 -> 0.886 / 0.864 / 0.829 on 103-108,
+                                       # false alarms 19.3 -> 23.6 per min on 107+108, 640x400 0.900 / 0.922 / 0.909 ->
+                                       # 0.899 / 0.921 / 0.903; the static-walk events stayed: not kept)
     max_anisotropy: float = 100.0      # cap on λ_max/λ_min of a point's structure tensor (its noise grows as sqrt of it)
     homography_sigma_px: float = 0.8   # homography model tolerance (parallax, distortion) added to the tracker noise, px
     confidence: float = 0.95           # probability that at least one minimal sample is all inliers
