@@ -54,17 +54,17 @@ class ObjectParams:
                                           # over metres of depth)
 
     # --- box: physical size prior over f/Z ------------------------------------------------------
-    size_disparity_sigmas: float = 1.0    # the prior box is sized at the depth this many point
-                                          # disparity sigmas nearer than the mode (boxes.size_depth_m):
-                                          # a far object's mode depth is uncertain by sigma_d / d, and
-                                          # sized at its mode a car at 16-20 m at 320x240 (1 px of
-                                          # disparity) lost its corner points. 0 = at the mode. Session
-                                          # 18, object F1 0 -> 1 / 2: 320x240 seeds 101+102 0.825 ->
-                                          # 0.841 / 0.835 (car_approach s101 0.619 -> 0.792), 103+104
-                                          # 0.870 -> 0.880, 105+106 0.857 -> 0.860, 107+108 0.842 ->
-                                          # 0.850; 640x400 0.889 -> 0.900, 0.926 -> 0.922, 0.908 ->
-                                          # 0.909; no static-scene event came or went (the mask's
-                                          # growth window sized the same way: F1 unchanged)
+    size_disparity_sigmas: float = 1.0    # the prior box is sized at the depth this many point disparity
+                                          # sigmas nearer than the mode (boxes.size_depth_m): a far object's
+                                          # mode depth is uncertain by sigma_d / d, and sized at its mode a
+                                          # car at 16-20 m at 320x240 (1 px of disparity) lost its corner
+                                          # points. 0 = at the mode. Session 18, object F1 0 -> 1 (0.5 / 2):
+                                          # 320x240 seeds 101+102 0.825 -> 0.841 (0.834 / 0.835; car_approach
+                                          # s101 0.619 -> 0.792), 105+106 0.857 -> 0.860 (0.860 at 0.5),
+                                          # 103+104 0.870 -> 0.880, 107+108 0.842 -> 0.850; 640x400 0.889 ->
+                                          # 0.900, 0.926 -> 0.922, 0.908 -> 0.909; no static-scene event came
+                                          # or went (the mask's growth window sized the same way: F1
+                                          # unchanged)
     prior_width_m: float = 1.6            # RANSAC window width, m: a car head-on; wider movers merge
                                           # (1.2: F1 0.755 -> 0.714, sim 101+102; 2.0 / 2.5 with the
                                           # ground plane: F1 0.781 -> 0.789 / 0.784 but false alarms
