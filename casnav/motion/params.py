@@ -220,7 +220,11 @@ class MotionParams:
                                        # under LK's translation model: g = 1 / 2 / 4 at 320x240 F1 0.841 -> 0.845 / 0.847 /
                                        # 0.832 on 101+102, g = 2 0.880 / 0.860 / 0.850 -> 0.886 / 0.864 / 0.829 on 103-108,
                                        # false alarms 19.3 -> 23.6 per min on 107+108, 640x400 0.900 / 0.922 / 0.909 ->
-                                       # 0.899 / 0.921 / 0.903; the static-walk events stayed: not kept)
+                                       # 0.899 / 0.921 / 0.903; the static-walk events stayed: not kept; also plus (k D r)^2,
+                                       # D the RMS of A - I, A the 2x2 Jacobian of the static model's warp over the judged
+                                       # span (from the dense depth at +-r), r the LK half-window: k = 0.25 / 0.5 F1 0.841 /
+                                       # 0.860 -> 0.844 / 0.861 and 0.847 / 0.859 on 101+102 / 105+106, the static walk of
+                                       # 105 kept its event and at 0.5 gained a second: not kept)
     max_anisotropy: float = 100.0      # cap on λ_max/λ_min of a point's structure tensor (its noise grows as sqrt of it)
     homography_sigma_px: float = 0.8   # homography model tolerance (parallax, distortion) added to the tracker noise, px
     confidence: float = 0.95           # probability that at least one minimal sample is all inliers
