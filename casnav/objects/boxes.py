@@ -1,7 +1,8 @@
 """Boxes around independently moving points (Hannuna et al. 2009, section 2.4, and beyond).
 
 The mode depth of the moving points picks the dominant object; a box whose size follows that
-depth (a physical size prior over f/Z) is fitted by RANSAC on centroids of 3 random moving points,
+depth (a physical size prior over f/Z, taken at the near end of the depth's stereo noise:
+``size_depth_m``) is fitted by RANSAC on centroids of 3 random moving points,
 maximising the points inside; further objects are found by re-applying the procedure to the points
 left outside. Boxes of one object that the small prior split (a car is wider than a person) are
 merged when they touch at the same depth.

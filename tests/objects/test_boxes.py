@@ -3,7 +3,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from casnav.objects.boxes import find_objects, mode_depth, prior_size_px, ransac_box
+from casnav.objects.boxes import find_objects, mode_depth, prior_size_px, ransac_box, size_depth_m
 from casnav.objects.params import ObjectParams
 
 
@@ -138,8 +138,6 @@ def test_far_object_box_is_sized_at_the_near_end_of_its_depth_noise(rng):
     # a car at 18 m (f 220 px, B 0.075 m: disparity 0.92 px) keeping three flagged corners, two at
     # its left end: sized at its mode depth (19.6 px wide) the box around their centroid misses the
     # right one; sized 1 disparity sigma nearer (14.1 m, 24.9 px) it holds all three
-    from casnav.objects.boxes import size_depth_m
-
     f, b, sd = 220.0, 0.075, 0.25
     pts = np.array([[100.0, 110.0], [102.0, 118.0], [119.0, 114.0]])
     z = np.array([18.0, 18.2, 17.9])
