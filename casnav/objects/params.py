@@ -245,7 +245,9 @@ class ObjectParams:
                                           # static-walk event; not kept. Skipping the Mahalanobis gate for
                                           # tracks younger than 3 hits: 0.776 / 0.865, false alarms +3 / +6)
     disparity_sigma_px: float = 0.1       # 1-sigma error of an object's (median) disparity, px
-                                          # (0.2: approaching 0.906 -> 0.860, static_walk FA 0 -> 30/min)
+                                          # (0.2: approaching 0.906 -> 0.860, static_walk FA 0 -> 30/min;
+                                          # session 18, at least its points' sigma / sqrt(n): F1 0.841 ->
+                                          # 0.840, approaching 0.956 -> 0.944 on 320x240 101+102)
     accel_sigma_mps2: float = 2.0         # process noise: white acceleration, m/s²
     range_accel_sigma_mps2: float = 1.0   # process noise of the range filter (the range rate's own
                                           # white acceleration), m/s². 2 (as the 3-D filter): approaching
