@@ -63,8 +63,8 @@ class ObjectParams:
                                           # s101 0.619 -> 0.792), 105+106 0.857 -> 0.860 (0.860 at 0.5),
                                           # 103+104 0.870 -> 0.880, 107+108 0.842 -> 0.850; 640x400 0.889 ->
                                           # 0.900, 0.926 -> 0.922, 0.908 -> 0.909; no static-scene event came
-                                          # or went (the mask's growth window sized the same way: F1
-                                          # unchanged)
+                                          # or went (the mask's growth window and the merge gap sized the
+                                          # same way: F1 unchanged, 0.841 / 0.861 on 101+102 / 105+106)
     prior_width_m: float = 1.6            # RANSAC window width, m: a car head-on; wider movers merge
                                           # (1.2: F1 0.755 -> 0.714, sim 101+102; 2.0 / 2.5 with the
                                           # ground plane: F1 0.781 -> 0.789 / 0.784 but false alarms
