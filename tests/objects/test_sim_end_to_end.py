@@ -148,7 +148,9 @@ def test_oak_resolution_sees_the_approaching_car_farther_away():
     """At the OAK-D's native 640x400 the same code finds a car approaching from ~20 m several
     metres farther away than at 320x240 (twice the disparity per metre of depth, four times the
     pixels on the car). Seeds 3-6 gave first detections at 13.8-18.8 m against 9.1-13.3 m and
-    recall 0.50-0.83 against 0.20-0.40; this pins seed 4 (18.2 m / 0.70 against 9.1 m / 0.20)."""
+    recall 0.50-0.83 against 0.20-0.40; this pins seed 4 (18.2 m / 0.70 against 9.1 m / 0.20;
+    with the prior box sized 1 disparity sigma nearer, session 18: 18.0 m / 0.79 against
+    10.2 m / 0.28)."""
     near, far = [], []
     small = run_full_chain("car_approach", seed=4, seconds=4.0, size=(320, 240), first_hit=near)
     oak = run_full_chain("car_approach", seed=4, seconds=4.0, size=(640, 400), first_hit=far)
