@@ -152,7 +152,9 @@ class MotionParams:
                                        # 0.835 -> 0.785 / 0.829 on 101+102 / 105+106, false alarms 9.6 -> 32.1 per min and 6
                                        # events on the static walk of 102; 30 per frame inside the masks of this frame's
                                        # detections (eroded by 2 px) instead: 0.784 / 0.829, 16.1 / 16.1 per min, and with
-                                       # neighbour_prior_moving 0.781 against 0.786 without it on 101+102)
+                                       # neighbour_prior_moving 0.781 against 0.786 without it on 101+102; session 18, 8 per
+                                       # frame around points above 0.9: 0.841 / 0.860 -> 0.757 / 0.824 on 101+102 / 105+106,
+                                       # false alarms 7.5 / 9.6 -> 36.4 / 28.9 per min)
 
     # ---------------------------------------------------------------- depth sampling
     min_confidence: float = 0.0        # DepthMap.confidence below this = no depth
