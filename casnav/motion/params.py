@@ -200,6 +200,16 @@ class MotionParams:
     # of the scene, so fewer of a mover's own points are judged by the background behind it (the
     # 640x400 figures in the other comments of this file were measured without it)
     either_side_max_window_mrad: float = 30.0
+    # An edge point that was on a depth edge at its reference frame but is on none now is also
+    # judged by its own depth, on every rig (where either_side_judgement is off, only those points):
+    # a T-junction of an occluding contour stays on the contour as the camera moves, so a point that
+    # left it is a surface point beside an edge -- a tree trunk's bark beside a nearer bollard -- and
+    # the near side's depth mispredicts its flow. 320x240 (either side off), F1 / false alarms per
+    # min, seeds 101+102, 103+104, 105+106, 107+108: 0.841 -> 0.842 / 7.5 -> 6.4, 0.880 -> 0.880 /
+    # 9.6 -> 9.6, 0.860 -> 0.877 / 9.6 -> 5.4, 0.850 -> 0.843 / 19.3 -> 20.4 (a far car's box at
+    # half its width on two_objects 108); static-scene events 3 -> 1 (static walks of 105 and 107
+    # gone, 7 and 1 frames; the static stand of 107 stays). No effect where either_side_judgement is on.
+    left_edge_own_depth: bool = True
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)
     texture_sigma: bool = True         # per-point disparity sigma from the local horizontal texture (Cramér–Rao of a 1-D shift), capped by the map's
     texture_window_px: int = 5         # side of the matching support over which the horizontal gradient energy is summed, px

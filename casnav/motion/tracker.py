@@ -42,7 +42,9 @@ with the near surface's disparity (whose sigma is at least that disparity's spre
 window: the near side slides along the outline, ``contour_spread_noise``) and, by default, not
 judged by that disparity itself (``contour_disparity``: it jumps between frames); "skip" leaves
 it unjudged (fewest false alarms, but an untextured person is then seen only through its
-outline and is lost).
+outline and is lost). A point that was on an edge at its reference frame but is on none now is
+also judged by its own depth (``left_edge_own_depth``): T-junctions stay on the contour, so it
+is a surface point that lay beside one; on fine rigs every edge point is (``either_side``).
 
 Default model: "stereo6dof", by measurement on sim clips through the whole pipeline (real depth
 stage, objects stage, ``casnav eval``): object F1 0.42 vs 0.25 for the homography, false alarms
@@ -149,6 +151,26 @@ def slid_tracks(relaxed: np.ndarray, disparity_prev_px: np.ndarray, sigma_prev_p
         step = np.abs(np.asarray(disparity_px, np.float64) - disparity_prev_px)
         same = step <= sigmas * np.hypot(sigma_prev_px, sigma_px)
     return relaxed & ~same
+
+
+def own_depth_alternative(ref: np.ndarray, on_edge: np.ndarray, either_side: bool,
+                          left_edge: bool) -> np.ndarray:
+    """(N,) bool: the judged tracks that may also be judged by their own depth, keeping the
+    smaller residual of that and the contour judgement. ref: (N,) int64 reference column (-1 =
+    not judged); on_edge: (N, W) bool, on a depth edge in each window column (the last = now).
+    With ``either_side``: every track on an edge at its reference or now. With ``left_edge``:
+    the tracks on an edge at their reference but on none now (a T-junction of an occluding
+    contour stays on the contour, so a point that left it is a surface point beside the edge)."""
+    n = ref.shape[0]
+    rows = np.arange(n)
+    at_ref = (ref >= 0) & on_edge[rows, np.maximum(ref, 0)] if n else np.zeros(0, bool)
+    now = on_edge[:, -1] if n else np.zeros(0, bool)
+    out = np.zeros(n, bool)
+    if either_side:
+        out |= (ref >= 0) & (at_ref | now)
+    if left_edge:
+        out |= at_ref & ~now
+    return out
 
 
 def near_window_start(window_frames: int, params: MotionParams) -> int:
@@ -466,7 +488,8 @@ class MotionTracker:
         ``contour_disparity``; NaN without a normal or a near-side disparity. With
         ``either_side`` (``either_side_judgement``), an edge track that its own disparity also
         judges keeps whichever of the two judgements has the smaller r²/dof (its own where the
-        contour gives none). One kernel call (``judge_tracks``), two with that option."""
+        contour gives none); with ``left_edge_own_depth``, so does one that has left the edge
+        (``own_depth_alternative``). One kernel call (``judge_tracks``), two with either option."""
         win = self.window
         p = self.params
         n = len(win)
@@ -490,12 +513,11 @@ class MotionTracker:
                 np.ascontiguousarray(win.near_disparity_px, f64), np.ascontiguousarray(spread, f64))
         consts = (bool(p.contour_disparity), float(p.sigma_disparity_px), g.f_px, g.cx, g.cy, g.fB)
         r2, dof = K.judge_tracks(*args, np.ascontiguousarray(win.on_edge), *rest, contour, *consts)
-        if contour and self.either_side:
+        own = own_depth_alternative(ref, win.on_edge, self.either_side, p.left_edge_own_depth) if contour else None
+        if own is not None and own.any():
             r2o, dofo = K.judge_tracks(*args, np.zeros(win.on_edge.shape, np.bool_), *rest, False, *consts)
-            rows = np.arange(n)
-            edge = (ref >= 0) & (win.on_edge[rows, np.maximum(ref, 0)] | win.on_edge[:, -1])
             with np.errstate(invalid="ignore"):
-                alt = edge & np.isfinite(r2o) & ~(r2o / dofo >= r2 / dof)
+                alt = own & np.isfinite(r2o) & ~(r2o / dofo >= r2 / dof)
             r2, dof = np.where(alt, r2o, r2), np.where(alt, dofo, dof)
         return r2, dof
 

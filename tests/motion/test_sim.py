@@ -129,6 +129,17 @@ def test_edge_points_judged_by_either_side_flag_fewer_static_points_on_real_dept
     assert either < 0.7 * contour, (either, contour)
 
 
+def test_points_that_left_a_depth_edge_judged_by_their_own_depth_too_on_real_depth():
+    """``left_edge_own_depth`` (320x240, where ``either_side`` is off): a point beside a depth
+    edge at its reference frame but on none now is a surface point, not a T-junction of the
+    contour, so the near side's depth must not be the only judge of its flow. Walking past
+    street furniture it flagged 0.70x / 0.87x the static points (seeds 3 / 4, 320x240)."""
+    p = dict(edge_either_side=False, either_side_max_window_mrad=0.0)
+    left = _static_points_flagged("static_walk", MotionParams(left_edge_own_depth=True, **p))
+    contour = _static_points_flagged("static_walk", MotionParams(left_edge_own_depth=False, **p))
+    assert left < 0.85 * contour, (left, contour)
+
+
 def _window_motion_errors(refine: bool, scenario: str = "walker_same_dir", seed: int = SEED,
                           seconds: float = SECONDS, window_frames: int = 6) -> np.ndarray:
     """(frames, W-1) |translation error| m of the motion from each window column to now against
