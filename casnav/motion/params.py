@@ -210,6 +210,20 @@ class MotionParams:
     # half its width on two_objects 108); static-scene events 3 -> 1 (static walks of 105 and 107
     # gone, 7 and 1 frames; the static stand of 107 stays). No effect where either_side_judgement is on.
     left_edge_own_depth: bool = True
+    # ... and by its current depth alone (casnav.motion.edge_points): its reference disparity lay on
+    # the edge, where the matcher's aggregation window fattens the near surface (at a bin beside a
+    # nearer bollard, 640x400: 1.1-2.4 px too near at steps of 4-7 px; the static-walk event of 103),
+    # while its current one is clean; the reference position is predicted from the current 3-D point
+    # and the reference disparity is not used (2 dof). F1, 320x240 / 640x400, seeds 101+102, 103+104,
+    # 105+106, 107+108, 109+110, 111+112 (107-112 extra development data): 0.842 / 0.900 -> 0.836 /
+    # 0.900, 0.880 / 0.922 -> 0.886 / 0.929, 0.877 / 0.909 -> 0.883 / 0.917, 0.843 -> 0.858, 0.882 /
+    # 0.941 -> 0.879 / 0.942, 0.848 / 0.919 -> 0.858 / 0.925; static-scene events at 640x400 1 -> 0;
+    # the same-pace walker lost 0.02-0.04 on 3 of 12 clips (102, 103, 110 at 320x240) and gained on 2.
+    # Comparing the reference disparity with the one the current depth implies, its sigma grown by
+    # half the edge's step: 0.844 / 0.883 / 0.867 / 0.854 / 0.876 / 0.851 at 320x240, 0.900 / 0.929 /
+    # 0.911 at 640x400, and a 3-frame event back on the static walk of 105 (with 1.0 x the step:
+    # 0.844 / 0.880 / 0.869 / 0.851, 0.899 / 0.924 / 0.913).
+    left_edge_current_depth: bool = True
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)
     texture_sigma: bool = True         # per-point disparity sigma from the local horizontal texture (Cramér–Rao of a 1-D shift), capped by the map's
     texture_window_px: int = 5         # side of the matching support over which the horizontal gradient energy is summed, px

@@ -44,7 +44,9 @@ judged by that disparity itself (``contour_disparity``: it jumps between frames)
 it unjudged (fewest false alarms, but an untextured person is then seen only through its
 outline and is lost). A point that was on an edge at its reference frame but is on none now is
 also judged by its own depth (``left_edge_own_depth``): T-junctions stay on the contour, so it
-is a surface point that lay beside one; on fine rigs every edge point is (``either_side``).
+is a surface point that lay beside one; on fine rigs every edge point is (``either_side``). Such
+a point is also judged by its current depth alone (``left_edge_current_depth``): its reference
+disparity lay on the edge, where the matcher fattens the near surface.
 
 Default model: "stereo6dof", by measurement on sim clips through the whole pipeline (real depth
 stage, objects stage, ``casnav eval``): object F1 0.42 vs 0.25 for the homography, false alarms
@@ -61,6 +63,7 @@ from casnav.errors import CasnavError
 from casnav.motion import _mlesac_kernels as K
 from casnav.motion import _klt_kernels as KK
 from casnav.motion.egomotion import StereoGeometry, fit_stereo_motion, invert, refine_stereo_motion, rigid, to_matrix
+from casnav.motion.edge_points import implied_reference_disparity, left_edge_tracks, own_depth_alternative
 from casnav.motion.evidence import TrackEvidence, birth_priors
 from casnav.motion.klt import KLTTracker, on_depth_edge, sample_disparity
 from casnav.motion.mlesac import fit_homography
@@ -151,26 +154,6 @@ def slid_tracks(relaxed: np.ndarray, disparity_prev_px: np.ndarray, sigma_prev_p
         step = np.abs(np.asarray(disparity_px, np.float64) - disparity_prev_px)
         same = step <= sigmas * np.hypot(sigma_prev_px, sigma_px)
     return relaxed & ~same
-
-
-def own_depth_alternative(ref: np.ndarray, on_edge: np.ndarray, either_side: bool,
-                          left_edge: bool) -> np.ndarray:
-    """(N,) bool: the judged tracks that may also be judged by their own depth, keeping the
-    smaller residual of that and the contour judgement. ref: (N,) int64 reference column (-1 =
-    not judged); on_edge: (N, W) bool, on a depth edge in each window column (the last = now).
-    With ``either_side``: every track on an edge at its reference or now. With ``left_edge``:
-    the tracks on an edge at their reference but on none now (a T-junction of an occluding
-    contour stays on the contour, so a point that left it is a surface point beside the edge)."""
-    n = ref.shape[0]
-    rows = np.arange(n)
-    at_ref = (ref >= 0) & on_edge[rows, np.maximum(ref, 0)] if n else np.zeros(0, bool)
-    now = on_edge[:, -1] if n else np.zeros(0, bool)
-    out = np.zeros(n, bool)
-    if either_side:
-        out |= (ref >= 0) & (at_ref | now)
-    if left_edge:
-        out |= at_ref & ~now
-    return out
 
 
 def near_window_start(window_frames: int, params: MotionParams) -> int:
@@ -489,7 +472,9 @@ class MotionTracker:
         ``either_side`` (``either_side_judgement``), an edge track that its own disparity also
         judges keeps whichever of the two judgements has the smaller r²/dof (its own where the
         contour gives none); with ``left_edge_own_depth``, so does one that has left the edge
-        (``own_depth_alternative``). One kernel call (``judge_tracks``), two with either option."""
+        (``own_depth_alternative``), and with ``left_edge_current_depth`` such a track may also
+        keep its judgement by its current depth (``_judge_by_current_depth``). One kernel call
+        (``judge_tracks``), one more per option in use."""
         win = self.window
         p = self.params
         n = len(win)
@@ -519,6 +504,52 @@ class MotionTracker:
             with np.errstate(invalid="ignore"):
                 alt = own & np.isfinite(r2o) & ~(r2o / dofo >= r2 / dof)
             r2, dof = np.where(alt, r2o, r2), np.where(alt, dofo, dof)
+        if contour and p.left_edge_current_depth:
+            r2c, dofc = self._judge_by_current_depth(ref, T, args, rest, consts)
+            with np.errstate(invalid="ignore"):
+                alt = np.isfinite(r2c) & ~(r2c / dofc >= r2 / dof)
+            r2, dof = np.where(alt, r2c, r2), np.where(alt, dofc, dof)
+        return r2, dof
+
+    def _judge_by_current_depth(self, ref: np.ndarray, T: np.ndarray, args: tuple, rest: tuple,
+                                consts: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """(r2 (N,), dof (N,)) of the tracks on a depth edge at their reference but on none now,
+        judged by their current depth alone (``casnav.motion.edge_points``): the image residual
+        of the reference position predicted from the current 3-D point (2 dof; the reference's
+        disparity, which lay on the edge, is not used); NaN for every other track.
+        T, args, rest, consts: as ``_residuals_from`` passes them to ``judge_tracks``."""
+        win = self.window
+        g = self.geom
+        n = len(win)
+        d_now = win.disparity_px[:, -1].astype(np.float64)
+        sel = left_edge_tracks(ref, win.on_edge, d_now)
+        if not sel.any():
+            return np.full(n, np.nan), np.full(n, 2)
+        rows = np.flatnonzero(sel)
+        c = ref[rows]
+        disp = np.array(args[3])  # (N, W) float64 copy: the reference takes the disparity the current
+        disp[rows, c] = implied_reference_disparity(win.current_px[rows], d_now[rows], T[c], g.f_px, g.cx,
+                                                    g.cy, g.fB)
+        disp[rows, -1] = np.nan  # depth implies and the current none: the kernel's image residual alone
+        return K.judge_tracks(T, np.ascontiguousarray(np.where(sel, ref, -1), np.int64), args[2],
+                              np.ascontiguousarray(disp), *args[4:], np.zeros(win.on_edge.shape, np.bool_),
+                              *rest, False, *consts)
+        rows = np.flatnonzero(sel)
+        c = ref[rows]
+        implied = implied_reference_disparity(win.current_px[rows], d_now[rows], T[c], g.f_px, g.cx, g.cy, g.fB)
+        disp = np.array(args[3])  # (N, W) float64 copy: the reference takes the implied disparity and
+        disp[rows, c] = implied  # the current none, so the kernel gives the image residual alone
+        disp[rows, -1] = np.nan
+        ref_sel = np.where(sel, ref, -1)
+        img_r2, img_dof = K.judge_tracks(T, np.ascontiguousarray(ref_sel, np.int64), args[2],
+                                         np.ascontiguousarray(disp), *args[4:],
+                                         np.zeros(win.on_edge.shape, np.bool_), *rest, False, *consts)
+        d_r2 = reference_disparity_residual_sq(win.disparity_px[rows, c], implied, win.near_disparity_px[rows, c],
+                                               win.sigma_disparity_px[rows, c], win.sigma_disparity_px[rows, -1],
+                                               d_now[rows], p.left_edge_fattening)
+        ok = np.isfinite(img_r2[rows]) & np.isfinite(d_r2)
+        r2[rows[ok]] = img_r2[rows[ok]] + d_r2[ok]
+        dof[rows[ok]] = img_dof[rows[ok]] + 1
         return r2, dof
 
     def _near_disparity_spread(self) -> np.ndarray:

@@ -134,7 +134,7 @@ def test_points_that_left_a_depth_edge_judged_by_their_own_depth_too_on_real_dep
     edge at its reference frame but on none now is a surface point, not a T-junction of the
     contour, so the near side's depth must not be the only judge of its flow. Walking past
     street furniture it flagged 0.70x / 0.87x the static points (seeds 3 / 4, 320x240)."""
-    p = dict(edge_either_side=False, either_side_max_window_mrad=0.0)
+    p = dict(edge_either_side=False, either_side_max_window_mrad=0.0, left_edge_current_depth=False)
     left = _static_points_flagged("static_walk", MotionParams(left_edge_own_depth=True, **p))
     contour = _static_points_flagged("static_walk", MotionParams(left_edge_own_depth=False, **p))
     assert left < 0.85 * contour, (left, contour)

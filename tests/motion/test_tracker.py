@@ -125,20 +125,6 @@ def test_either_side_judgement_follows_the_rigs_angular_resolution():
     assert MotionTracker(oak).either_side and not MotionTracker(RIG).either_side
 
 
-def test_own_depth_alternative_takes_edge_points_by_the_rule_of_the_rig():
-    from casnav.motion.tracker import own_depth_alternative
-
-    # tracks: on an edge at the reference only / now only / at both / at neither / unjudged
-    ref = np.array([0, 0, 1, 1, -1])
-    on_edge = np.array([[1, 0, 0], [0, 0, 1], [0, 1, 1], [0, 0, 0], [1, 1, 0]], bool)
-    assert own_depth_alternative(ref, on_edge, False, False).tolist() == [False] * 5
-    # a point that left the edge is a surface point beside it; a T-junction stays on the contour
-    assert own_depth_alternative(ref, on_edge, False, True).tolist() == [True, False, False, False, False]
-    assert own_depth_alternative(ref, on_edge, True, False).tolist() == [True, True, True, False, False]
-    assert own_depth_alternative(ref, on_edge, True, True).tolist() == [True, True, True, False, False]
-    assert own_depth_alternative(np.zeros(0, np.int64), np.zeros((0, 3), bool), True, True).shape == (0,)
-
-
 def test_far_points_are_judged_over_the_whole_window_near_ones_over_their_last_frames():
     from casnav.motion.tracker import reference_columns
 

@@ -166,7 +166,8 @@ def test_moving_tracks_survive_a_looser_round_trip_so_a_crossing_person_is_found
     """crossing seed 101 at 320x240: the person's few corners straddle its silhouette and fail
     the 0.5 px forward-backward check after 1-3 frames. With the 1.0 px limit for tracks flagged
     moving it was matched in 46 frames from 0.67 s after entering the warning range, against 32
-    frames from 1.6 s with the strict check."""
+    frames from 1.6 s with the strict check (41 frames from 1.0 s since points that left a depth
+    edge are also judged by their current depth)."""
     from dataclasses import replace
 
     from casnav.motion.params import MotionParams
@@ -174,6 +175,7 @@ def test_moving_tracks_survive_a_looser_round_trip_so_a_crossing_person_is_found
     loose = run_full_chain("crossing", seed=101, seconds=4.0)
     strict = run_full_chain("crossing", seed=101, seconds=4.0,
                             motion_params=replace(MotionParams(), fb_moving_max_error_px=0.5))
-    assert loose.tp >= 40 and loose.tp >= strict.tp + 10, (loose.to_dict(), strict.to_dict())
-    assert loose.median_delay_s <= 1.0 < strict.median_delay_s, (loose.to_dict(), strict.to_dict())
+    assert loose.tp >= 40 and loose.tp >= strict.tp + 3, (loose.to_dict(), strict.to_dict())
+    assert loose.median_delay_s <= 0.8 and loose.median_delay_s < strict.median_delay_s, (loose.to_dict(),
+                                                                                          strict.to_dict())
     assert loose.fp <= 2, loose.to_dict()
