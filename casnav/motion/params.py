@@ -234,6 +234,11 @@ class MotionParams:
                                        # error at tracked points: 0.18 px at confidence 1, 0.29 at 0.4-0.7, 0.44 below 0.05; F1
                                        # 0.794 / 0.846 -> 0.774 / 0.839 on 320x240 101+102 / 105+106, 0.780 / 0.836 with the birth
                                        # priors on the old sigma, both with a second static-walk event on 105)
+                                       # (session 19, at least each track's own disparity jitter: the RMS residual of a
+                                       # straight line through its disparities over the window, for a finely striped
+                                       # bollard whose disparity flipped 5.1 <-> 5.9 px between frames, the static stand
+                                       # of 107: F1 0.836 / 0.886 / 0.883 / 0.858 -> 0.830 / 0.878 / 0.867 / 0.853 on
+                                       # 320x240 101-108, though that event went)
 
     # ---------------------------------------------------------------- MLESAC
     sigma_track_px: float = 0.5        # 1-sigma KLT localisation noise of a point in its best-textured direction, px
