@@ -527,30 +527,15 @@ class MotionTracker:
             return np.full(n, np.nan), np.full(n, 2)
         rows = np.flatnonzero(sel)
         c = ref[rows]
-        disp = np.array(args[3])  # (N, W) float64 copy: the reference takes the disparity the current
+        # (N, W) float64 copy: each selected track's reference takes the disparity its current depth
+        # implies, and its current column none, so the kernel gives the image residual alone
+        disp = np.array(args[3])
         disp[rows, c] = implied_reference_disparity(win.current_px[rows], d_now[rows], T[c], g.f_px, g.cx,
                                                     g.cy, g.fB)
-        disp[rows, -1] = np.nan  # depth implies and the current none: the kernel's image residual alone
+        disp[rows, -1] = np.nan
         return K.judge_tracks(T, np.ascontiguousarray(np.where(sel, ref, -1), np.int64), args[2],
                               np.ascontiguousarray(disp), *args[4:], np.zeros(win.on_edge.shape, np.bool_),
                               *rest, False, *consts)
-        rows = np.flatnonzero(sel)
-        c = ref[rows]
-        implied = implied_reference_disparity(win.current_px[rows], d_now[rows], T[c], g.f_px, g.cx, g.cy, g.fB)
-        disp = np.array(args[3])  # (N, W) float64 copy: the reference takes the implied disparity and
-        disp[rows, c] = implied  # the current none, so the kernel gives the image residual alone
-        disp[rows, -1] = np.nan
-        ref_sel = np.where(sel, ref, -1)
-        img_r2, img_dof = K.judge_tracks(T, np.ascontiguousarray(ref_sel, np.int64), args[2],
-                                         np.ascontiguousarray(disp), *args[4:],
-                                         np.zeros(win.on_edge.shape, np.bool_), *rest, False, *consts)
-        d_r2 = reference_disparity_residual_sq(win.disparity_px[rows, c], implied, win.near_disparity_px[rows, c],
-                                               win.sigma_disparity_px[rows, c], win.sigma_disparity_px[rows, -1],
-                                               d_now[rows], p.left_edge_fattening)
-        ok = np.isfinite(img_r2[rows]) & np.isfinite(d_r2)
-        r2[rows[ok]] = img_r2[rows[ok]] + d_r2[ok]
-        dof[rows[ok]] = img_dof[rows[ok]] + 1
-        return r2, dof
 
     def _near_disparity_spread(self) -> np.ndarray:
         """(N,) standard deviation over the window of each track's near-side disparity (its own
