@@ -43,11 +43,7 @@ def left_edge_tracks(ref: np.ndarray, on_edge: np.ndarray, disparity_now_px: np.
     """(N,) bool: judged tracks on a depth edge at their reference column but on none now, with
     a current disparity. ref: (N,) int64 (-1 = not judged); on_edge: (N, W) bool;
     disparity_now_px: (N,) px, NaN = none."""
-    n = ref.shape[0]
-    if n == 0:
-        return np.zeros(0, bool)
-    at_ref = (ref >= 0) & on_edge[np.arange(n), np.maximum(ref, 0)]
-    return at_ref & ~on_edge[:, -1] & np.isfinite(disparity_now_px)
+    return own_depth_alternative(ref, on_edge, False, True) & np.isfinite(disparity_now_px)
 
 
 def implied_reference_disparity(xy_now_px: np.ndarray, disparity_now_px: np.ndarray,

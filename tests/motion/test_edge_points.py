@@ -59,7 +59,7 @@ def test_implied_reference_disparity_inverts_the_motion_of_a_static_point():
     np.testing.assert_allclose(got, FB / X_ref[:, 2], rtol=1e-10)
 
 
-def test_implied_reference_disparity_is_nan_without_depth_motion_or_in_front():
+def test_implied_reference_disparity_is_nan_without_depth_or_motion_or_behind_the_camera():
     T = np.tile(np.eye(4), (4, 1, 1))
     T[1] = np.nan
     T[3, 2, 3] = 3.0  # X_ref = X_now - t: a point 2 m away now lay 1 m behind the reference camera
@@ -98,7 +98,7 @@ CASES = {
     # a static point beside a nearer post, its reference disparity fattened by 1.5 px, 30 % of
     # the 5 px step (as measured at a bin beside a bollard on the 640x400 sim rig)
     "static": (np.array([1.2, 0.2, 3.0]), np.array([1.2, 0.2, 2.7]), 1.5, 2.75 + 5.0),
-    # a person walking across: 0.25 m sideways besides the wearer's motion
+    # a person walking across: 0.25 m sideways beside the wearer's motion
     "crossing": (np.array([1.2, 0.2, 3.0]), np.array([1.45, 0.2, 2.7]), 0.0, 2.75 + 0.4),
     # a person ahead at the wearer's pace: keeps its place and depth (the reference clean)
     "same_pace": (np.array([1.2, 0.2, 3.0]), np.array([1.2, 0.2, 3.0]), 0.0, 2.75 + 0.4),
