@@ -218,7 +218,8 @@ class MotionParams:
     # 105+106, 107+108, 109+110, 111+112 (107-112 extra development data): 0.842 / 0.900 -> 0.836 /
     # 0.900, 0.880 / 0.922 -> 0.886 / 0.929, 0.877 / 0.909 -> 0.883 / 0.917, 0.843 -> 0.858, 0.882 /
     # 0.941 -> 0.879 / 0.942, 0.848 / 0.919 -> 0.858 / 0.925; static-scene events at 640x400 1 -> 0;
-    # the same-pace walker lost 0.02-0.04 on 3 of 12 clips (102, 103, 110 at 320x240) and gained on 2.
+    # the same-pace walker lost 0.02-0.04 on 3 of 12 clips (102, 103, 110 at 320x240), gained on
+    # 107 (+0.035) and on 105 at 640x400 (+0.024).
     # Comparing the reference disparity with the one the current depth implies, its sigma grown by
     # half the edge's step: 0.844 / 0.883 / 0.867 / 0.854 / 0.876 / 0.851 at 320x240, 0.900 / 0.929 /
     # 0.911 at 640x400, and a 3-frame event back on the static walk of 105 (with 1.0 x the step:
