@@ -191,6 +191,8 @@ class MotionParams:
     # 0.794, 0.828 -> 0.814, precision up on all (e.g. 0.859 -> 0.936), recall down on all, median
     # delay 0.40-0.47 -> 0.53 s on the dev pairs, the approaching car's hits fewer on 4 of 6 clips, a
     # walker's silhouette points (sampled on the far side) looking static; static-scene events 3 -> 0
+    # (session 19, on top of left_edge_own_depth and left_edge_current_depth: 320x240 0.836 / 0.886
+    # / 0.883 / 0.858 -> 0.815 / 0.880 / 0.862 / 0.858 on 101-108, median delay 0.40-0.47 -> 0.40-0.50 s)
     edge_either_side: bool = False
     # ... and, whatever edge_either_side says, on rigs where the LK window spans less than this angle
     # (lk_window_px / f_px, mrad; 0 = never): 9 px span 41 mrad on the 320x240 sim rig (f 220 px),
