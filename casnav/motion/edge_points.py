@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from casnav.motion._mlesac_kernels import backproject
+
 
 def own_depth_alternative(ref: np.ndarray, on_edge: np.ndarray, either_side: bool,
                           left_edge: bool) -> np.ndarray:
@@ -56,9 +58,9 @@ def implied_reference_disparity(xy_now_px: np.ndarray, disparity_now_px: np.ndar
     xy = np.asarray(xy_now_px, np.float64).reshape(-1, 2)
     d = np.asarray(disparity_now_px, np.float64).reshape(-1)
     T = np.asarray(ref_to_now, np.float64).reshape(-1, 4, 4)
+    obs = np.ascontiguousarray(np.column_stack((xy, np.where(d > 0, d, np.nan))))
     with np.errstate(divide="ignore", invalid="ignore"):
-        z = np.where(d > 0, fB / d, np.nan)
-        X = np.stack(((xy[:, 0] - cx) / f_px * z, (xy[:, 1] - cy) / f_px * z, z), axis=1)
+        X = backproject(obs, f_px, cx, cy, fB)
         # X_ref = R^T (X_now - t)
         Xr = np.einsum("nji,nj->ni", T[:, :3, :3], X - T[:, :3, 3])
         zr = Xr[:, 2]
