@@ -45,37 +45,43 @@ SOLVER_PATH = 1  # forward pass + backtracking of one optimal sequence (BT's own
 
 
 @njit(nogil=True, cache=True)
-def envelope_rows(img, scale, radius, v, lo, hi):
-    """One channel of the kernel images, row-major and edge-padded (the caller transposes it).
+def envelope_cols(img_t, scale, radius, v, lo, hi):
+    """One channel of the kernel images, built straight in the kernel's transposed layout.
 
-    img: (H, W) uint8. scale: float32, 2·weight (doubled intensities: half-pixel interpolation
-    stays exact). v, lo, hi: (Hq, W) float32 out, Hq ≥ H + 2·radius: row j is image row
-    y = clamp(j − radius, 0, H − 1) (rows outside the image replicate); v = scale·img,
-    lo/hi = min/max of v and its linearly interpolated half-pixel neighbours along the row
-    (x ± ½, borders replicate): Birchfield–Tomasi's envelope.
-    """
-    h, w = img.shape
-    hq = v.shape[0]
+    img_t: (W, H) uint8, the image transposed (row x = image column x). scale: float32, 2·weight
+    (doubled intensities: half-pixel interpolation stays exact). v, lo, hi: (W, Hq) float32 out,
+    Hq ≥ H + 2·radius: element (x, j) is image pixel (y = clamp(j − radius, 0, H − 1), x) (rows
+    outside the image replicate); v = scale·img, lo/hi = min/max of v and its linearly
+    interpolated half-pixel neighbours along the image row (x ± ½, borders replicate):
+    Birchfield–Tomasi's envelope. Every loop runs over j, contiguous (SIMD); the neighbours
+    x ± 1 are the adjacent rows of v. (Computed row-major and transposed by OpenCV, the same
+    arrays took 1.5-2.5x as long: a 3-array scratch per call and six float transposes.)"""
+    w, h = img_t.shape
+    hq = v.shape[1]
     half = np.float32(0.5)
-    for j in range(hq):
-        row = img[min(max(j - radius, 0), h - 1)]
-        vr = v[j]
-        lr = lo[j]
-        hr = hi[j]
-        for x in range(w):
-            vr[x] = np.float32(row[x]) * scale
-        for x in range(1, w - 1):
-            c = vr[x]
-            a = (c + vr[x - 1]) * half
-            b = (c + vr[x + 1]) * half
-            lr[x] = min(c, min(a, b))
-            hr[x] = max(c, max(a, b))
-        for x in (0, w - 1):
-            c = vr[x]
-            a = (c + vr[max(x - 1, 0)]) * half
-            b = (c + vr[min(x + 1, w - 1)]) * half
-            lr[x] = min(c, min(a, b))
-            hr[x] = max(c, max(a, b))
+    for x in range(w):
+        src = img_t[x]
+        vr = v[x]
+        top = np.float32(src[0]) * scale
+        bottom = np.float32(src[h - 1]) * scale
+        for j in range(min(radius, hq)):
+            vr[j] = top
+        for j in range(radius, min(radius + h, hq)):
+            vr[j] = np.float32(src[j - radius]) * scale
+        for j in range(radius + h, hq):
+            vr[j] = bottom
+    for x in range(w):
+        c = v[x]
+        a = v[max(x - 1, 0)]
+        b = v[min(x + 1, w - 1)]
+        lr = lo[x]
+        hr = hi[x]
+        for j in range(hq):
+            cj = c[j]
+            aj = (cj + a[j]) * half
+            bj = (cj + b[j]) * half
+            lr[j] = min(cj, min(aj, bj))
+            hr[j] = max(cj, max(aj, bj))
 
 
 @njit(nogil=True, cache=True)

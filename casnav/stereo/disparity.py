@@ -150,18 +150,16 @@ def _block_means(gray: np.ndarray, size: tuple[int, int], row_scale: int = COARS
 def _prepare(gray: np.ndarray, params: DepthParams, hp: int, out=None):
     """Kernel images: transposed doubled weighted channels and their BT envelopes,
     (C, W, hp + 2r + LANES) float32 each, row y at index y + r, edge-padded. out: None or three
-    such arrays to fill (reused buffers). Built row-major by ``K.envelope_rows`` and transposed
-    by OpenCV (a strided numpy transpose cost a third of the DP)."""
+    such arrays to fill (reused buffers). Each channel is transposed as uint8 by OpenCV and
+    built in that layout by ``K.envelope_cols``."""
     r = int(params.window_radius_px)
     chans = prefilter(gray, params)
     shape = (len(chans), gray.shape[1], hp + 2 * r + K.LANES)  # LANES spare rows: whole vectors
     if out is None or any(o.shape != shape for o in out):
         out = [np.empty(shape, np.float32) for _ in range(3)]
-    rows = np.empty((3, shape[2], shape[1]), np.float32)
     for c, (img, weight) in enumerate(chans):
-        K.envelope_rows(np.ascontiguousarray(img), np.float32(HALF_GRAY * weight), r, *rows)
-        for o, a in zip(out, rows):
-            cv2.transpose(a, dst=o[c])
+        K.envelope_cols(cv2.transpose(np.ascontiguousarray(img)), np.float32(HALF_GRAY * weight), r,
+                        *(o[c] for o in out))
     return out
 
 

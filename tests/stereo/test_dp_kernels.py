@@ -270,20 +270,20 @@ def test_path_solver_traces_an_optimal_sequence(rng, h, w, nd, radius, ks, subpi
         assert xs == sorted(xs)
 
 
-def test_envelope_rows_equals_padded_envelope(rng):
+def test_envelope_cols_equals_padded_envelope(rng):
     """The kernel's input channel: doubled weighted intensities, rows edge-padded, with the
-    half-pixel min/max envelope along the rows."""
+    half-pixel min/max envelope along the rows, in the transposed layout (W, Hq)."""
     img = rng.integers(0, 256, (7, 9)).astype(np.uint8)
     radius, hq, scale = 2, 7 + 2 * 2 + 5, np.float32(0.5)
-    out = [np.full((hq, 9), -1, np.float32) for _ in range(3)]
-    K.envelope_rows(img, scale, radius, *out)
+    out = [np.full((9, hq), -1, np.float32) for _ in range(3)]
+    K.envelope_cols(np.ascontiguousarray(img.T), scale, radius, *out)
     v = img.astype(np.float32) * scale
     left = (v + v[:, np.r_[0, 0:8]]) * np.float32(0.5)
     right = (v + v[:, np.r_[1:9, 8]]) * np.float32(0.5)
     lo, hi = np.minimum(v, np.minimum(left, right)), np.maximum(v, np.maximum(left, right))
     rows = np.clip(np.arange(hq) - radius, 0, 6)
     for o, want in zip(out, (v, lo, hi)):
-        np.testing.assert_array_equal(o, want[rows])
+        np.testing.assert_array_equal(o, want[rows].T)
 
 
 def reference_jump_penalties(gray, p):
