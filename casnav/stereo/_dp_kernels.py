@@ -1,8 +1,12 @@
 """numba kernels of the Birchfield–Tomasi scanline dynamic programme (pure: numpy, numba, math only).
 
-Units: costs are float32 holding integers, in *half gray levels* (intensities are doubled so the
-half-pixel interpolation of Birchfield–Tomasi stays integral, hence every sum is exact while
-|φ| < 2^24, i.e. W·(2r+1)²·510 < 2^24; the orchestration checks this).
+Units: costs are float32 holding multiples of 1/U *half gray levels* (intensities are doubled so
+the half-pixel interpolation of Birchfield–Tomasi stays exact, and U·v is an even integer for
+every channel value v: U = 4 for the default intensity weight 0.25), hence every sum is exact
+while |φ| < 2^24 / U (the orchestration checks this). The kernel images (BT envelopes) are
+either float32 in those units or, when every window sum fits (``disparity.int16_scale``),
+int16 holding U times them: the dissimilarities and both box sums then run on int16 vectors
+(twice the lanes per instruction) and the cost volume gets acc·(1/U), the same float32 values.
 
 The model of one scanline is Birchfield & Tomasi's (IJCV 1999): a sequence of matches
 (x, x − δ) obeying ordering and uniqueness, costing Σ c(x, δ) + Σ jump penalties, with
@@ -26,7 +30,8 @@ transposed, (W, Hq), with ``radius`` replicated rows above and enough below (see
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 LANES = 16  # scanlines per block (innermost axis: one AVX-512 float32 vector; LLVM's tuning for
 # this CPU kind prefers 256-bit vectors, and forcing 512-bit ones measured the same speed)
@@ -44,12 +49,28 @@ SOLVER_MARGINALS = 0  # forward–backward min-marginals (winner per pixel, LR c
 SOLVER_PATH = 1  # forward pass + backtracking of one optimal sequence (BT's own formulation)
 
 
+def like(x, arr):
+    """x in the element type of the array ``arr`` (in plain Python: x itself). In the kernels:
+    a cast after each operation on int16 images (numba widens int16 arithmetic to int64, and the
+    vectors to a quarter of their lanes); on float32 ones a no-op."""
+    return x
+
+
+@overload(like, inline="always")
+def _like_impl(x, arr):
+    if isinstance(arr, types.Array):
+        cast = getattr(np, str(arr.dtype))
+        return lambda x, arr: cast(x)
+    return None
+
+
 @njit(nogil=True, cache=True)
 def envelope_cols(img_t, scale, radius, v, lo, hi):
     """One channel of the kernel images, built straight in the kernel's transposed layout.
 
-    img_t: (W, H) uint8, the image transposed (row x = image column x). scale: float32, 2·weight
-    (doubled intensities: half-pixel interpolation stays exact). v, lo, hi: (W, Hq) float32 out,
+    img_t: (W, H) uint8, the image transposed (row x = image column x). scale: float32, 2·weight·U
+    (doubled intensities: half-pixel interpolation stays exact). v, lo, hi: (W, Hq) out, float32,
+    or int16 when scale is an even integer (the values are then exact integers),
     Hq ≥ H + 2·radius: element (x, j) is image pixel (y = clamp(j − radius, 0, H − 1), x) (rows
     outside the image replicate); v = scale·img, lo/hi = min/max of v and its linearly
     interpolated half-pixel neighbours along the image row (x ± ½, borders replicate):
@@ -117,10 +138,11 @@ def _column_rows(l2, lmin, lmax, r2, rmin, rmax, xc, j0, nrows, d0, nd, radius, 
     of column xc for the ``nrows`` rows starting at padded row j0:
     out[δ − d0, i] = Σ_c Σ_{k≤2r} BT_c(j0 + i + k, xc, δ) for d0 ≤ δ < d0 + nd,
     right column max(xc − δ, 0). raw: (nrows + 2r rounded up to LANES,) scratch (the images must
-    have those rows); out: (nd, nrows) float32.
+    have those rows); out: (nd, nrows); raw and out of the images' dtype (float32 or int16).
     Long contiguous loops over rows (SIMD-friendly)."""
     nj = -(-(nrows + 2 * radius) // VECTOR) * VECTOR  # whole vectors (the images have the spare rows)
     nc = l2.shape[0]
+    z = like(0, raw)
     # the left column's slices do not change with the disparity: taken once (13 % faster here)
     la, lmna, lmxa = l2[0, xc, j0:j0 + nj], lmin[0, xc, j0:j0 + nj], lmax[0, xc, j0:j0 + nj]
     lb, lmnb, lmxb = l2[nc - 1, xc, j0:j0 + nj], lmin[nc - 1, xc, j0:j0 + nj], lmax[nc - 1, xc, j0:j0 + nj]
@@ -133,37 +155,42 @@ def _column_rows(l2, lmin, lmax, r2, rmin, rmax, xc, j0, nrows, d0, nd, radius, 
             for j in range(nj):
                 a = la[j]
                 b = ra[j]
-                ea = max(min(max(a - rmxa[j], rmna[j] - a), max(b - lmxa[j], lmna[j] - b)), np.float32(0))
+                ea = max(min(max(like(a - rmxa[j], raw), like(rmna[j] - a, raw)),
+                             max(like(b - lmxa[j], raw), like(lmna[j] - b, raw))), z)
                 a = lb[j]
                 b = rb[j]
-                eb = max(min(max(a - rmxb[j], rmnb[j] - a), max(b - lmxb[j], lmnb[j] - b)), np.float32(0))
-                raw[j] = ea + eb
+                eb = max(min(max(like(a - rmxb[j], raw), like(rmnb[j] - a, raw)),
+                             max(like(b - lmxb[j], raw), like(lmnb[j] - b, raw))), z)
+                raw[j] = like(ea + eb, raw)
         else:  # one channel
             ra, rmna, rmxa = r2[0, xr, j0:j0 + nj], rmin[0, xr, j0:j0 + nj], rmax[0, xr, j0:j0 + nj]
             for j in range(nj):
                 a = la[j]
                 b = ra[j]
-                raw[j] = max(min(max(a - rmxa[j], rmna[j] - a), max(b - lmxa[j], lmna[j] - b)), np.float32(0))
+                raw[j] = max(min(max(like(a - rmxa[j], raw), like(rmna[j] - a, raw)),
+                                 max(like(b - lmxa[j], raw), like(lmna[j] - b, raw))), z)
         o = out[d]
         if radius == 2:  # the default window: one pass
             for i in range(nrows):
-                o[i] = raw[i] + raw[i + 1] + raw[i + 2] + raw[i + 3] + raw[i + 4]
+                o[i] = like(like(like(raw[i] + raw[i + 1], raw) + like(raw[i + 2] + raw[i + 3], raw), raw)
+                            + raw[i + 4], raw)
         else:
             for i in range(nrows):
                 o[i] = raw[i]
             for k in range(1, 2 * radius + 1):
                 for i in range(nrows):
-                    o[i] += raw[i + k]
+                    o[i] = like(o[i] + raw[i + k], raw)
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, kappa_r, ring, acc, raw, vol):
+def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, kappa_r, unit, ring, acc, raw, vol):
     """Match costs of ``nblk`` consecutive row blocks starting at padded row j0 (= first image
     row of the first block), disparities d0 ≤ δ < d0 + nd: vol[b, x, 1 + δ − d0, l] =
-    box-aggregated BT − κ_r (INF where δ > x and
+    unit · box-aggregated BT − κ_r (INF where δ > x and
     in sentinel columns 0 and nd + 1), the horizontal box rolling over x with replicated
-    borders. Scratch (at least this large): ring (2r+2, nd, nblk·LANES); acc (nd, nblk·LANES);
-    raw (nblk·LANES + 2r,). vol: (≥ nblk, W, nd + 2, LANES) out."""
+    borders. unit: float32, 1/U for int16 images, 1 for float32 ones (exact either way).
+    Scratch (at least this large, of the images' dtype): ring (2r+2, nd, nblk·LANES);
+    acc (nd, nblk·LANES); raw (nblk·LANES + 2r,). vol: (≥ nblk, W, nd + 2, LANES) float32 out."""
     w = vol.shape[1]
     nl = vol.shape[3]
     nrows = nblk * nl
@@ -177,7 +204,7 @@ def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, kapp
         sl = ring[min(max(t, 0), w - 1) % k]
         for d in range(nd):
             for i in range(nrows):
-                acc[d, i] += sl[d, i]
+                acc[d, i] = like(acc[d, i] + sl[d, i], acc)
     for x in range(w):
         if x > 0:
             xn = x + radius
@@ -187,7 +214,7 @@ def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, kapp
             sr = ring[max(x - radius - 1, 0) % k]
             for d in range(nd):
                 for i in range(nrows):
-                    acc[d, i] += sa[d, i] - sr[d, i]
+                    acc[d, i] = like(acc[d, i] + like(sa[d, i] - sr[d, i], acc), acc)
         top = max(min(nd, x + 1 - d0), 0)
         for b in range(nblk):
             cx = vol[b, x]
@@ -197,7 +224,7 @@ def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, kapp
                 src = acc[d, b * nl:(b + 1) * nl]
                 dst = cx[d + 1]
                 for l in range(nl):
-                    dst[l] = src[l] - kappa_r
+                    dst[l] = np.float32(src[l]) * unit - kappa_r
             for d in range(top, nd + 1):
                 for l in range(nl):
                     cx[d + 1, l] = INF
@@ -550,15 +577,16 @@ def work_size(w, ndisp):
 
 
 @njit(nogil=True, cache=True)
-def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_lo, blk_hi, radius,
+def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp, blk_lo, blk_hi, radius,
                        kappa_r, kappa_slant, start_cost, lr_tol, subpixel, solver, disp, flags, marg, work):
     """BT dissimilarity, (2r+1)² box aggregation, forward/backward scanline DP and min-marginal
     decision for row blocks b0 ≤ b < b1 (rows b·LANES .. b·LANES + LANES − 1). Buffers are
     allocated once per call, never per row.
 
-    l2, lmin, lmax, r2, rmin, rmax: (C, W, Hp + 2r + LANES) float32, C = 1 or 2, transposed doubled channels
+    l2, lmin, lmax, r2, rmin, rmax: (C, W, Hp + 2r + LANES), C = 1 or 2, transposed doubled channels
     (each pre-scaled by its weight) and their envelopes, image row y at index y + r (rows
-    outside the image replicated); BT is summed over channels. jump: (Hp, W)
+    outside the image replicated); BT is summed over channels. float32, or int16 holding U times
+    the values (unit = 1/U, float32; 1 for float32 images: see the module doc). jump: (Hp, W)
     float32 penalty of a jump landing on each pixel (image layout, rows edge-padded). blk_lo, blk_hi: (n_blocks,) int64, the
     disparities searched in block b are blk_lo[b] ≤ δ < blk_hi[b] (0 ≤ lo < hi ≤ ndisp; the
     blocks of one sub-band, an aligned group of SUBBAND_BLOCKS blocks (b // SUBBAND_BLOCKS), share
@@ -574,14 +602,15 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
     w = l2.shape[1]
     ndm = ndisp
     kr = np.float32(kappa_r)
+    un = np.float32(unit)
     ks = np.float32(kappa_slant) if kappa_slant >= 0 else INF
     st = np.float32(start_cost)
     k = 2 * radius + 2
     sub = min(SUBBAND_BLOCKS, max(b1 - b0, 1))
     nl = LANES
-    ring_f = np.empty(k * ndm * sub * nl, np.float32)
-    acc_f = np.empty(ndm * sub * nl, np.float32)
-    raw = np.empty(-(-(sub * nl + 2 * radius) // nl) * nl, np.float32)
+    ring_f = np.empty(k * ndm * sub * nl, l2.dtype)  # (the BT sums in the images' dtype)
+    acc_f = np.empty(ndm * sub * nl, l2.dtype)
+    raw = np.empty(-(-(sub * nl + 2 * radius) // nl) * nl, l2.dtype)
     vol_f = work[:sub * w * (ndm + 2) * nl]
     phi_f = work[sub * w * (ndm + 2) * nl:(sub + 1) * w * (ndm + 2) * nl]
     col_f = np.empty((6, (ndm + 2) * nl), np.float32)
@@ -625,7 +654,7 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, ndisp, blk_
         pb = col_f[4, :n2 * nl].reshape((n2, nl))
         pc = col_f[5, :n2 * nl].reshape((n2, nl))
         mcol = mcol_f[:nd * nl].reshape((nd, nl))
-        _subband_cost(l2, lmin, lmax, r2, rmin, rmax, s0 * nl, nblk, d0, nd, radius, kr,
+        _subband_cost(l2, lmin, lmax, r2, rmin, rmax, s0 * nl, nblk, d0, nd, radius, kr, un,
                       ring, acc, raw, vol)
         for bi in range(nblk):
             row0 = (s0 + bi) * nl

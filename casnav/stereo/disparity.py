@@ -117,22 +117,48 @@ def jump_penalties(gray: np.ndarray, params: DepthParams, rows: int | None = Non
     return out
 
 
+def channel_weights(params: DepthParams) -> list[float]:
+    """The weight of each channel ``prefilter`` makes (see there)."""
+    if params.prefilter in ("none", "xsobel"):
+        return [1.0]
+    if params.prefilter == "xsobel+intensity":
+        return [1.0, float(params.intensity_weight)]
+    raise ValueError(f"unknown prefilter {params.prefilter!r}; use 'none', 'xsobel' or 'xsobel+intensity'")
+
+
 def prefilter(gray: np.ndarray, params: DepthParams) -> list[tuple[np.ndarray, float]]:
     """The channels BT compares, each with its weight: intensity ("none"), SGBM's clipped
     x-derivative ("xsobel", robust to exposure differences between the cameras), or both
     ("xsobel+intensity", intensity weighted by ``intensity_weight``). (H, W) uint8 in."""
-    def xsobel():
-        cap = int(params.prefilter_cap)
-        dx = cv2.Sobel(gray, cv2.CV_16S, 1, 0, ksize=3)
-        return (np.clip(dx, -cap, cap) + cap).astype(np.uint8)
-
+    weights = channel_weights(params)
     if params.prefilter == "none":
-        return [(gray, 1.0)]
-    if params.prefilter == "xsobel":
-        return [(xsobel(), 1.0)]
-    if params.prefilter == "xsobel+intensity":
-        return [(xsobel(), 1.0), (gray, float(params.intensity_weight))]
-    raise ValueError(f"unknown prefilter {params.prefilter!r}; use 'none', 'xsobel' or 'xsobel+intensity'")
+        return [(gray, weights[0])]
+    cap = int(params.prefilter_cap)
+    dx = cv2.Sobel(gray, cv2.CV_16S, 1, 0, ksize=3)
+    xsobel = (np.clip(dx, -cap, cap) + cap).astype(np.uint8)
+    return [(xsobel, weights[0])] + ([(gray, weights[1])] if len(weights) > 1 else [])
+
+
+INT16_MAX = 32767
+MAX_INT16_SCALE = 64  # largest U tried for int16 kernel images
+
+
+def int16_scale(params: DepthParams) -> int:
+    """U for int16 kernel images (the kernel module's doc), or 0 for float32 ones: the smallest
+    power of two for which U times every channel's doubled, weighted values is an even integer
+    (so their half-pixel envelope is exact), if the largest (2r+1)² window sum of BT then fits
+    in int16. The defaults (x-derivative + intensity at weight 0.25, 5×5) give U = 4, window
+    sums up to 18,750; a weight that is no multiple of 1/64, or a larger window, gives 0.
+    (Cost phase of the kernel with int16 images: 0.67-0.70x of the float32 one, interleaved,
+    on Aloe@320 and Cones@640, identical costs.)"""
+    side = 2 * int(params.window_radius_px) + 1
+    u = 1
+    while u <= MAX_INT16_SCALE:
+        if all(float(u * w).is_integer() for w in channel_weights(params)):
+            fits = side * side * HALF_GRAY * u * max_dissimilarity(params) <= INT16_MAX
+            return u if fits else 0
+        u *= 2
+    return 0
 
 
 def _block_means(gray: np.ndarray, size: tuple[int, int], row_scale: int = COARSE_SCALE) -> np.ndarray:
@@ -149,16 +175,19 @@ def _block_means(gray: np.ndarray, size: tuple[int, int], row_scale: int = COARS
 
 def _prepare(gray: np.ndarray, params: DepthParams, hp: int, out=None):
     """Kernel images: transposed doubled weighted channels and their BT envelopes,
-    (C, W, hp + 2r + LANES) float32 each, row y at index y + r, edge-padded. out: None or three
-    such arrays to fill (reused buffers). Each channel is transposed as uint8 by OpenCV and
-    built in that layout by ``K.envelope_cols``."""
+    (C, W, hp + 2r + LANES) each, row y at index y + r, edge-padded; int16 holding U times the
+    values when ``int16_scale`` gives a U, else float32. out: None or three such arrays to fill
+    (reused buffers). Each channel is transposed as uint8 by OpenCV and built in that layout by
+    ``K.envelope_cols``."""
     r = int(params.window_radius_px)
+    u = int16_scale(params)
     chans = prefilter(gray, params)
     shape = (len(chans), gray.shape[1], hp + 2 * r + K.LANES)  # LANES spare rows: whole vectors
-    if out is None or any(o.shape != shape for o in out):
-        out = [np.empty(shape, np.float32) for _ in range(3)]
+    dtype = np.int16 if u else np.float32
+    if out is None or any(o.shape != shape or o.dtype != dtype for o in out):
+        out = [np.empty(shape, dtype) for _ in range(3)]
     for c, (img, weight) in enumerate(chans):
-        K.envelope_cols(cv2.transpose(np.ascontiguousarray(img)), np.float32(HALF_GRAY * weight), r,
+        K.envelope_cols(cv2.transpose(np.ascontiguousarray(img)), np.float32(HALF_GRAY * weight * (u or 1)), r,
                         *(o[c] for o in out))
     return out
 
@@ -288,6 +317,8 @@ class _KernelJob:
         self.n_blocks, self.n_disp = n_blocks, self.hi - self.lo
         self.m, self.h, self.w = m, h, w
         self.inputs = inputs
+        scale = int16_scale(p)
+        self.unit = 1.0 / scale if scale else 1.0  # (int16 kernel images hold U times the values: _prepare)
         if m._out is None or m._out[0].shape != (hp, w):  # reused across calls
             m._out = (np.empty((hp, w), np.float32), np.empty((hp, w), np.uint8), np.empty((hp, w), np.float32))
         self.args = (nd, r, float(round(p.kappa_r * u)),
@@ -306,7 +337,7 @@ class _KernelJob:
         (l2, lmin, lmax), (r2, rmin, rmax), jump = self.inputs
         nd, r, kr, ks, start, lr_tol, subpixel, solver = self.args
         disp, flags, margin = self.m._out
-        K.scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, jump, b0, b1, nd, self.lo, self.hi, r, kr, ks,
+        K.scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, self.unit, jump, b0, b1, nd, self.lo, self.hi, r, kr, ks,
                              start, lr_tol, subpixel, solver, disp, flags, margin, self.m._work[slot])
 
     def outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

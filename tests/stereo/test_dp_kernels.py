@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from casnav.stereo import _dp_kernels as K
-from casnav.stereo.disparity import BTDPMatcher, group_bounds, jump_penalties, prefilter
+from dataclasses import replace
+
+from casnav.stereo.disparity import BTDPMatcher, _prepare, group_bounds, int16_scale, jump_penalties, prefilter
 from casnav.stereo.params import DepthParams
 
 def bt_dissimilarity(lrow, rrow, x, y):
@@ -137,12 +139,13 @@ def _random_pair(rng, h, w, shift):
 
 
 CASES = [
-    # (h, w, ndisp, radius, kappa_slant, subpixel, threads, prefilter)
-    (5, 13, 5, 1, 3.0, False, 1, "none"),
-    (3, 11, 4, 0, -1.0, False, 1, "xsobel"),
-    (18, 12, 6, 1, 2.0, True, 2, "xsobel+intensity"),
-    (4, 9, 3, 2, 5.0, True, 1, "xsobel+intensity"),
-    (70, 10, 5, 0, -1.0, True, 2, "none"),  # two sub-band groups, one per thread
+    # (h, w, ndisp, radius, kappa_slant, subpixel, threads, prefilter, intensity weight)
+    (5, 13, 5, 1, 3.0, False, 1, "none", 0.25),
+    (3, 11, 4, 0, -1.0, False, 1, "xsobel", 0.25),
+    (18, 12, 6, 1, 2.0, True, 2, "xsobel+intensity", 0.25),
+    (4, 9, 3, 2, 5.0, True, 1, "xsobel+intensity", 0.25),
+    (70, 10, 5, 0, -1.0, True, 2, "none", 0.25),  # two sub-band groups, one per thread
+    (6, 12, 5, 3, 2.0, True, 1, "xsobel+intensity", 0.25),  # 7x7 sums overflow int16: float32 images
 ]
 
 
@@ -156,12 +159,12 @@ def _random_bounds(rng, h, nd):
     return (lo, hi), glo[rows], ghi[rows]
 
 
-def _run_case(rng, h, w, nd, radius, ks, subpixel, threads, pre, banded, solver):
+def _run_case(rng, h, w, nd, radius, ks, subpixel, threads, pre, weight, banded, solver):
     """A random pair, its parameters and the kernel's RawDP; also the per-row ranges it used."""
     left, right = _random_pair(rng, h, w, shift=2)
     p = DepthParams(ndisp=nd, window_radius_px=radius, kappa_slant=ks, subpixel=subpixel,
                     threads=threads, kappa_occ=10.0, kappa_r=20.0, edge_threshold=30.0,
-                    prefilter=pre, intensity_weight=0.25, dp_solver=solver)
+                    prefilter=pre, intensity_weight=weight, dp_solver=solver)
     bounds, row_lo, row_hi = _random_bounds(rng, h, nd) if banded else (None, None, None)
     m = BTDPMatcher(p)
     try:
@@ -172,10 +175,10 @@ def _run_case(rng, h, w, nd, radius, ks, subpixel, threads, pre, banded, solver)
 
 
 @pytest.mark.parametrize("banded", [False, True])
-@pytest.mark.parametrize("h,w,nd,radius,ks,subpixel,threads,pre", CASES)
-def test_kernel_equals_reference(rng, h, w, nd, radius, ks, subpixel, threads, pre, banded):
+@pytest.mark.parametrize("h,w,nd,radius,ks,subpixel,threads,pre,weight", CASES)
+def test_kernel_equals_reference(rng, h, w, nd, radius, ks, subpixel, threads, pre, weight, banded):
     left, right, p, raw, row_lo, row_hi = _run_case(rng, h, w, nd, radius, ks, subpixel, threads, pre,
-                                                    banded, "marginals")
+                                                    weight, banded, "marginals")
     d_ref, path_ref, lr_ref, margin_ref = reference(left, right, p, row_lo, row_hi)
     if subpixel:
         np.testing.assert_allclose(raw.disparity_px, d_ref, atol=1e-5)
@@ -194,6 +197,23 @@ def test_kernel_equals_reference(rng, h, w, nd, radius, ks, subpixel, threads, p
     assert path_ref.any()
     if radius < 2 and not banded:  # with small windows, random pairs exercise occlusions as well
         assert not path_ref.all()
+
+
+def test_int16_kernel_images_only_where_exact():
+    """int16 kernel images hold U times the float32 values, U the smallest power of two making
+    every channel's envelope integral, and only where every window sum fits in int16."""
+    p = DepthParams()  # x-derivative (cap 15) + intensity at 0.25, 5x5
+    assert int16_scale(p) == 4  # 25 * 2 * 4 * (30 + 255 / 4) = 18,750
+    assert int16_scale(replace(p, prefilter="none")) == 1  # 25 * 2 * 255
+    assert int16_scale(replace(p, intensity_weight=0.3)) == 0  # never integral
+    assert int16_scale(replace(p, window_radius_px=3)) == 0  # 49 * 2 * 4 * 93.75 > 32767
+    gray = np.random.default_rng(3).integers(0, 256, (20, 24)).astype(np.uint8)
+    hp = 32
+    as_int = _prepare(gray, p, hp)
+    as_float = _prepare(gray, replace(p, window_radius_px=3), hp)  # (3 more padding rows each side)
+    assert as_int[0].dtype == np.int16 and as_float[0].dtype == np.float32
+    for a, b in zip(as_int, as_float):
+        np.testing.assert_array_equal(a.astype(np.float32)[:, :, :hp + 4] / 4, b[:, :, 1:hp + 5])
 
 
 def test_reference_bt_is_sampling_insensitive():
@@ -237,13 +257,13 @@ def sequence_cost(matches, row, w):
 
 
 @pytest.mark.parametrize("banded", [False, True])
-@pytest.mark.parametrize("h,w,nd,radius,ks,subpixel,threads,pre", CASES)
-def test_path_solver_traces_an_optimal_sequence(rng, h, w, nd, radius, ks, subpixel, threads, pre, banded):
+@pytest.mark.parametrize("h,w,nd,radius,ks,subpixel,threads,pre,weight", CASES)
+def test_path_solver_traces_an_optimal_sequence(rng, h, w, nd, radius, ks, subpixel, threads, pre, weight, banded):
     """The "path" solver returns, per scanline, a valid sequence of exactly the optimal cost E*
     whose matches all lie on optimal paths; unmatched pixels take the smaller neighbouring match;
     the margin is the cost curvature at the match."""
     left, right, p, raw, row_lo, row_hi = _run_case(rng, h, w, nd, radius, ks, False, threads, pre,
-                                                    banded, "path")
+                                                    weight, banded, "path")
     rows = []
     reference(left, right, p, row_lo, row_hi, detail=rows)
     u = 2 * (2 * radius + 1) ** 2
