@@ -390,11 +390,16 @@ class BTDPMatcher:
         h, w = left_gray.shape
         rs = self._row_scale
         size = (max(2, -(-w // COARSE_SCALE)), max(2, -(-h // rs)))
+        self._coarse_matcher()
+        return tuple(_block_means(img, size, rs) for img in (left_gray, right_gray))
+
+    def _coarse_matcher(self) -> "BTDPMatcher":
+        """The coarse pass's matcher (see ``_coarse_pair``), made on first use."""
         if self._coarse is None:
             nd = int(self.params.ndisp)
             self._coarse = BTDPMatcher(replace(self.params, fill=False, ndisp=max(2, -(-nd // COARSE_SCALE) + 1),
                                                coarse_row_scale=COARSE_SCALE))
-        return tuple(_block_means(img, size, rs) for img in (left_gray, right_gray))
+        return self._coarse
 
     def _bounds_from_coarse(self, coarse_px: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         """``coarse_bounds`` from the coarse disparity map (coarse px, NaN = invalid) of an
@@ -603,8 +608,7 @@ class BTDPMatcher:
         part then ran longer than this thread's.)"""
         h, w = left_gray.shape
         hp = _padded_rows(h)
-        lc, rc = self._coarse_pair(left_gray, right_gray)
-        cm = self._coarse
+        cm = self._coarse_matcher()
         with cm._lock:
             coarse_ready = threading.Event()
             took = {}
@@ -622,9 +626,10 @@ class BTDPMatcher:
                     took["uw"] = (time.perf_counter() - t2) / (state["cum"][-1] - state["cum"][k])
                 return inputs
 
-            full = pool.submit(worker)
+            full = pool.submit(worker)  # (first: its work does not depend on the coarse pair)
             t0 = time.perf_counter()
             try:
+                lc, rc = self._coarse_pair(left_gray, right_gray)
                 inner = cm.coarse_bounds(lc, rc, parallel=False) if cm._uses_coarse_to_fine(lc.shape[1]) else None
                 job = _KernelJob(cm, lc.shape, inner, None)  # (its inputs follow below)
                 job.reserve(2)
