@@ -182,15 +182,30 @@ def _column_rows(l2, lmin, lmax, r2, rmin, rmax, xc, j0, nrows, d0, nd, radius, 
                     o[i] = like(o[i] + raw[i + k], raw)
 
 
+@njit(nogil=True, cache=True, inline="always")
+def _valid_disparities(x, d0, nd):
+    """Disparity indices 0 <= i < this are possible at column x (δ = d0 + i <= x)."""
+    return max(min(nd, x + 1 - d0), 0)
+
+
+@njit(nogil=True, cache=True, fastmath=True, inline="always")
+def _match_cost(v, unit, kappa_r):
+    """The match cost c(x, δ) of a cost-volume cell v (``_subband_cost``): unit·v − κ_r, float32
+    in cost units (unit = 1/U for int16 images, 1 for float32 ones; exact either way)."""
+    return np.float32(v) * unit - kappa_r
+
+
 @njit(nogil=True, cache=True, fastmath=True)
-def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, kappa_r, unit, ring, acc, raw, vol):
-    """Match costs of ``nblk`` consecutive row blocks starting at padded row j0 (= first image
-    row of the first block), disparities d0 ≤ δ < d0 + nd: vol[b, x, 1 + δ − d0, l] =
-    unit · box-aggregated BT − κ_r (INF where δ > x and
-    in sentinel columns 0 and nd + 1), the horizontal box rolling over x with replicated
-    borders. unit: float32, 1/U for int16 images, 1 for float32 ones (exact either way).
-    Scratch (at least this large, of the images' dtype): ring (2r+2, nd, nblk·LANES);
-    acc (nd, nblk·LANES); raw (nblk·LANES + 2r,). vol: (≥ nblk, W, nd + 2, LANES) float32 out."""
+def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, ring, acc, raw, vol):
+    """Box-aggregated BT of ``nblk`` consecutive row blocks starting at padded row j0 (= first
+    image row of the first block), disparities d0 ≤ δ < d0 + nd: vol[b, x, 1 + δ − d0, l] =
+    the (2r+1)² sum, in the images' units (U times the cost units for int16 images), for
+    δ ≤ x only (the cells of δ > x and the sentinel rows 0 and nd + 1 are not written: readers
+    take ``_valid_disparities``; ``_match_cost`` makes a cell's cost), the horizontal box rolling
+    over x with replicated borders. Scratch and vol of the images' dtype: ring (2r+2, nd,
+    nblk·LANES); acc (nd, nblk·LANES); raw (nblk·LANES + 2r,); vol (≥ nblk, W, nd + 2, LANES).
+    (Until session 20 the volume held float32 costs, INF in invalid cells: converting and
+    writing twice the bytes took a third of this step, 14 of 43 ms at Aloe@640.)"""
     w = vol.shape[1]
     nl = vol.shape[3]
     nrows = nblk * nl
@@ -215,19 +230,14 @@ def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, kapp
             for d in range(nd):
                 for i in range(nrows):
                     acc[d, i] = like(acc[d, i] + like(sa[d, i] - sr[d, i], acc), acc)
-        top = max(min(nd, x + 1 - d0), 0)
+        top = _valid_disparities(x, d0, nd)
         for b in range(nblk):
             cx = vol[b, x]
-            for l in range(nl):
-                cx[0, l] = INF
             for d in range(top):
                 src = acc[d, b * nl:(b + 1) * nl]
                 dst = cx[d + 1]
                 for l in range(nl):
-                    dst[l] = np.float32(src[l]) * unit - kappa_r
-            for d in range(top, nd + 1):
-                for l in range(nl):
-                    cx[d + 1, l] = INF
+                    dst[l] = src[l]
 
 
 @njit(nogil=True, cache=True, fastmath=True)
@@ -264,12 +274,14 @@ def _diag_min(pp, diag_a, diag_b):
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _forward_column(prev, suff, diag, c, p, ks, st, cur):
+def _forward_column(prev, suff, diag, c, unit, kappa_r, top, p, ks, st, cur):
     """cur[δ] = c[δ] + the cheapest way into (x, δ): from (x−1, δ), a slant step, an occlusion
-    (suff, diag + the jump penalty p) or a start (st). All (nd+2, LANES) float32, p (LANES,)."""
+    (suff, diag + the jump penalty p) or a start (st); INF beyond the ``top`` valid disparities.
+    prev, suff, diag, cur (nd+2, LANES) float32; c: the column of the cost volume (its cells by
+    ``_match_cost``); p (LANES,)."""
     nd = prev.shape[0] - 2
     nl = prev.shape[1]
-    for d in range(1, nd + 1):
+    for d in range(1, top + 1):
         pm = prev[d - 1]
         p0 = prev[d]
         pq = prev[d + 1]
@@ -279,19 +291,24 @@ def _forward_column(prev, suff, diag, c, p, ks, st, cur):
         o = cur[d]
         for l in range(nl):
             best = min(min(p0[l], min(pm[l], pq[l]) + ks), min(min(sf[l], dg[l]) + p[l], st))
-            o[l] = min(best + cd[l], INF)
+            o[l] = min(best + _match_cost(cd[l], unit, kappa_r), INF)
+    for d in range(top + 1, nd + 1):
+        o = cur[d]
+        for l in range(nl):
+            o[l] = INF
     for l in range(nl):
         cur[0, l] = INF
         cur[nd + 1, l] = INF
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
+def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
     """phi[x, 1 + δ, l] = best cost of a sequence of scanline l whose last match is (x, δ);
     estar[l] = the optimum E* of scanline l (a sequence ending at x < W − 1 pays st once more);
     endx[l] (int32) = the first column where an optimal sequence ends.
 
-    cost, phi: (W, nd+2, LANES) float32. jump: (W, LANES) float32 penalty of a jump landing on x.
+    cost: (W, nd+2, LANES) cost volume (``_subband_cost``; disparities d0 + index), phi: (W,
+    nd+2, LANES) float32. jump: (W, LANES) float32 penalty of a jump landing on x.
     ks: slant cost (INF = off); st: cost of skipping pixels before the first match.
     Scratch: suff, diag_a, diag_b (nd+2, LANES); s (LANES,). Each step is its own small loop
     nest over whole lane vectors (LLVM vectorises those; fused, it did not).
@@ -300,9 +317,10 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
     nd = n2 - 2
     diag_a[:] = INF
     diag_b[:] = INF
+    top = _valid_disparities(0, d0, nd)
     for d in range(n2):
         for l in range(nl):
-            phi[0, d, l] = min(cost[0, d, l], INF)
+            phi[0, d, l] = min(_match_cost(cost[0, d, l], unit, kappa_r), INF) if 1 <= d <= top else INF
     for l in range(nl):
         estar[l] = INF
         endx[l] = 0
@@ -316,7 +334,8 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
         if x > 1:  # left occlusion: diag[δ] = min_{k≥1} phi[x-1-k, δ-k]
             _diag_min(phi[x - 2], diag_a, diag_b)
             diag_a, diag_b = diag_b, diag_a
-        _forward_column(phi[x - 1], suff, diag_a, cost[x], jump[x], ks, st, phi[x])
+        _forward_column(phi[x - 1], suff, diag_a, cost[x], unit, kappa_r, _valid_disparities(x, d0, nd), jump[x],
+                        ks, st, phi[x])
     for d in range(1, nd + 1):  # sequences ending at the last pixel skip nothing
         for l in range(nl):
             if phi[w - 1, d, l] < estar[l]:
@@ -325,8 +344,8 @@ def _forward(cost, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _decide_column(x, d0, cost, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win, best_m,
-                   margin):
+def _decide_column(x, d0, cost, unit, kappa_r, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win,
+                   best_m, margin):
     """Min-marginals of column x relative to E* (exact float32 while |φ|, |ψ′| < 2^23); per
     lane: winner, best, margin to the best |δ − δ*| > 1; the right image's running winners
     (ties: largest δ, since x runs backwards). Disparities relative to d0 (δ = d0 + index);
@@ -334,10 +353,10 @@ def _decide_column(x, d0, cost, phi, cur, estar, mcol, b, bd, b2, right_val, rig
     n2 = cost.shape[1]
     nl = cost.shape[2]
     nd = n2 - 2
-    top = max(min(nd, x + 1 - d0), 0)
+    top = _valid_disparities(x, d0, nd)
     for d in range(top):
         for l in range(nl):
-            mcol[d, l] = (phi[x, d + 1, l] - estar[l]) + (cur[d + 1, l] - cost[x, d + 1, l])
+            mcol[d, l] = (phi[x, d + 1, l] - estar[l]) + (cur[d + 1, l] - _match_cost(cost[x, d + 1, l], unit, kappa_r))
     for l in range(nl):
         b[l] = INF
         bd[l] = 0
@@ -363,8 +382,8 @@ def _decide_column(x, d0, cost, phi, cur, estar, mcol, b, bd, b2, right_val, rig
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _backward_decide(d0, cost, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, pref, diag_a, diag_b, s, mcol,
-                     b, bd, b2, right_val, right_best, win, best_m, margin):
+def _backward_decide(d0, cost, unit, kappa_r, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, pref, diag_a, diag_b,
+                     s, mcol, b, bd, b2, right_val, right_best, win, best_m, margin):
     """Backward recurrence ψ′ (kept for three columns only) fused with the per-column decision."""
     w, n2, nl = cost.shape
     nd = n2 - 2
@@ -378,10 +397,12 @@ def _backward_decide(d0, cost, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, pref,
     cur = ps_a
     nxt = ps_b
     nn = ps_c
+    top = _valid_disparities(w - 1, d0, nd)
     for d in range(n2):
         for l in range(nl):
-            cur[d, l] = min(cost[w - 1, d, l], INF)
-    _decide_column(w - 1, d0, cost, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win, best_m, margin)
+            cur[d, l] = min(_match_cost(cost[w - 1, d, l], unit, kappa_r), INF) if 1 <= d <= top else INF
+    _decide_column(w - 1, d0, cost, unit, kappa_r, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win,
+                   best_m, margin)
     for x in range(w - 2, -1, -1):
         nn, nxt, cur = nxt, cur, nn
         for l in range(nl):
@@ -398,28 +419,34 @@ def _backward_decide(d0, cost, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, pref,
             diag_a, diag_b = diag_b, diag_a
         c = cost[x]
         p = jump[x + 1]
-        for d in range(1, nd + 1):
+        top = _valid_disparities(x, d0, nd)
+        for d in range(1, top + 1):
             for l in range(nl):
                 best = min(min(nxt[d, l], min(nxt[d - 1, l], nxt[d + 1, l]) + ks),
                            min(min(pref[d, l] + p[l], diag_a[d, l]), en))
-                cur[d, l] = min(best + c[d, l], INF)
+                cur[d, l] = min(best + _match_cost(c[d, l], unit, kappa_r), INF)
+        for d in range(top + 1, nd + 1):
+            for l in range(nl):
+                cur[d, l] = INF
         for l in range(nl):
             cur[0, l] = INF
             cur[nd + 1, l] = INF
-        _decide_column(x, d0, cost, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win, best_m, margin)
+        _decide_column(x, d0, cost, unit, kappa_r, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win,
+                       best_m, margin)
 
 
 @njit(nogil=True, cache=True, fastmath=True, inline="always")
-def _parabola(cx, l, bdl, d0, x, subpixel):
+def _parabola(cx, unit, kappa_r, l, bdl, d0, x, subpixel):
     """(disparity px (float32), curvature c(δ−1) − 2c(δ) + c(δ+1), whether it is defined) of the
-    match index bdl (δ = d0 + bdl, 0 <= bdl < nd) of lane l at column x; cx: the column's
-    aggregated costs (nd + 2, LANES). With ``subpixel`` the disparity is refined by the parabola
-    through the three costs where the curvature is defined and positive."""
+    match index bdl (δ = d0 + bdl, 0 <= bdl < nd) of lane l at column x; cx: the column of the
+    cost volume (nd + 2, LANES; cells by ``_match_cost``). With ``subpixel`` the disparity is
+    refined by the parabola through the three costs where the curvature is defined and positive
+    (where it is not, the values read are not used: they may be cells the volume leaves unset)."""
     nd = cx.shape[0] - 2
     half = np.float32(0.5)
-    cm = cx[bdl, l]
-    c0 = cx[bdl + 1, l]
-    cp = cx[bdl + 2, l]
+    cm = _match_cost(cx[bdl, l], unit, kappa_r)
+    c0 = _match_cost(cx[bdl + 1, l], unit, kappa_r)
+    cp = _match_cost(cx[bdl + 2, l], unit, kappa_r)
     den = cm - 2 * c0 + cp
     inside = bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x
     sp = subpixel and inside and den > 0
@@ -444,8 +471,8 @@ def _lanes_to_rows(td, tf, tm, row0, disp, flags, marg):
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp, flags, marg,
-                  td, tf):
+def _finish_block(d0, cost, unit, kappa_r, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp, flags,
+                  marg, td, tf):
     """Marginals solver: on-path flags, LR check and subpixel; writes lanes to rows row0.. of the
     (Hp, W) outputs. Scratch td (W, LANES) float32, tf (W, LANES) uint8: the values are made
     lane-innermost, then copied into image layout (``_lanes_to_rows``)."""
@@ -462,12 +489,12 @@ def _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, r
             if x >= d0 and abs(right_best[max(x - d0 - bdl, 0), l] - bdl) <= lr_tol:
                 f |= FLAG_LR_OK
             fo[l] = f
-            dr[l] = _parabola(cx, l, bdl, d0, x, subpixel)[0]
+            dr[l] = _parabola(cx, unit, kappa_r, l, bdl, d0, x, subpixel)[0]
     _lanes_to_rows(td, tf, margin, row0, disp, flags, marg)
 
 
 @njit(nogil=True, cache=True)
-def _backtrack(cost, phi, jump, ks, st, estar, endx, pathi):
+def _backtrack(cost, unit, kappa_r, phi, jump, ks, st, estar, endx, pathi):
     """Path solver: one optimal sequence of each lane, traced back from its end through φ.
     pathi[x, l] (int32) = 1 + δ − d0 of the match of left pixel x, 0 = unmatched (occluded).
     Each step finds a predecessor whose φ plus transition cost equals φ(x, δ) − c(x, δ) (exact:
@@ -490,7 +517,7 @@ def _backtrack(cost, phi, jump, ks, st, estar, endx, pathi):
             pathi[x, l] = i
             if x == 0:
                 break
-            v = phi[x, i, l] - cost[x, i, l]
+            v = phi[x, i, l] - _match_cost(cost[x, i, l], unit, kappa_r)
             if phi[x - 1, i, l] == v:
                 x -= 1
                 continue
@@ -526,7 +553,7 @@ def _backtrack(cost, phi, jump, ks, st, estar, endx, pathi):
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last, td, tf, tm):
+def _finish_path(d0, cost, unit, kappa_r, pathi, subpixel, row0, disp, flags, marg, fill, last, td, tf, tm):
     """Path solver outputs. Matched pixels take their path disparity (subpixel); an unmatched
     (occluded) pixel takes the smaller of the nearest matches left and right of it on its
     scanline (BT: an occluded pixel belongs to the farther surface). margin = curvature of the
@@ -563,7 +590,7 @@ def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last,
             on = i > 0
             last[l] = i if on else b
             bdl = (i if on else f) - 1  # (0 <= bdl < nd: the three costs of the parabola exist)
-            v, den, inside = _parabola(cx, l, bdl, d0, x, subpixel)
+            v, den, inside = _parabola(cx, unit, kappa_r, l, bdl, d0, x, subpixel)
             dr[l] = v
             fo[l] = (FLAG_ON_PATH | FLAG_LR_OK) if on else FLAG_LR_OK
             mr[l] = max(den, np.float32(0)) if inside else np.float32(0)
@@ -572,13 +599,20 @@ def _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last,
 
 @njit(nogil=True, cache=True)
 def work_size(w, ndisp):
-    """Length of the float32 ``work`` array ``scanline_dp_blocks`` needs for width w, ndisp."""
-    return (SUBBAND_BLOCKS + 1) * w * (ndisp + 2) * LANES
+    """Length of the float32 ``work`` array (φ) ``scanline_dp_blocks`` needs for width w, ndisp."""
+    return w * (ndisp + 2) * LANES
+
+
+@njit(nogil=True, cache=True)
+def volume_size(w, ndisp):
+    """Length of the ``vol_work`` array (the cost volume, the images' dtype) ``scanline_dp_blocks``
+    needs for width w, ndisp."""
+    return SUBBAND_BLOCKS * w * (ndisp + 2) * LANES
 
 
 @njit(nogil=True, cache=True)
 def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp, blk_lo, blk_hi, radius,
-                       kappa_r, kappa_slant, start_cost, lr_tol, subpixel, solver, disp, flags, marg, work):
+                       kappa_r, kappa_slant, start_cost, lr_tol, subpixel, solver, disp, flags, marg, vol_work, work):
     """BT dissimilarity, (2r+1)² box aggregation, forward/backward scanline DP and min-marginal
     decision for row blocks b0 ≤ b < b1 (rows b·LANES .. b·LANES + LANES − 1). Buffers are
     allocated once per call, never per row.
@@ -596,8 +630,10 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
     solver: SOLVER_MARGINALS (forward–backward min-marginals, winner per pixel, LR check of the
     marginals) or SOLVER_PATH (forward pass + backtracking of one optimal sequence: about half the
     DP work). Out (Hp, W), image layout: disp float32 px, flags uint8 (FLAG_*), marg float32
-    (second-best − best marginal, or aggregated cost with SOLVER_PATH). work: float32 scratch of at least ``work_size(W, ndisp)`` (the cost volume
-    and φ; kept by the caller across calls so the large buffers are not re-faulted each call).
+    (second-best − best marginal, or aggregated cost with SOLVER_PATH). vol_work: scratch of the
+    images' dtype, at least ``volume_size(W, ndisp)`` long (the cost volume); work: float32
+    scratch of at least ``work_size(W, ndisp)`` (φ); both kept by the caller across calls so the
+    large buffers are not re-faulted each call.
     """
     w = l2.shape[1]
     ndm = ndisp
@@ -611,8 +647,8 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
     ring_f = np.empty(k * ndm * sub * nl, l2.dtype)  # (the BT sums in the images' dtype)
     acc_f = np.empty(ndm * sub * nl, l2.dtype)
     raw = np.empty(-(-(sub * nl + 2 * radius) // nl) * nl, l2.dtype)
-    vol_f = work[:sub * w * (ndm + 2) * nl]
-    phi_f = work[sub * w * (ndm + 2) * nl:(sub + 1) * w * (ndm + 2) * nl]
+    vol_f = vol_work[:sub * w * (ndm + 2) * nl]
+    phi_f = work[:w * (ndm + 2) * nl]
     col_f = np.empty((6, (ndm + 2) * nl), np.float32)
     mcol_f = np.empty(ndm * nl, np.float32)
     estar = np.empty(nl, np.float32)
@@ -654,8 +690,7 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
         pb = col_f[4, :n2 * nl].reshape((n2, nl))
         pc = col_f[5, :n2 * nl].reshape((n2, nl))
         mcol = mcol_f[:nd * nl].reshape((nd, nl))
-        _subband_cost(l2, lmin, lmax, r2, rmin, rmax, s0 * nl, nblk, d0, nd, radius, kr, un,
-                      ring, acc, raw, vol)
+        _subband_cost(l2, lmin, lmax, r2, rmin, rmax, s0 * nl, nblk, d0, nd, radius, ring, acc, raw, vol)
         for bi in range(nblk):
             row0 = (s0 + bi) * nl
             for l in range(nl):
@@ -663,13 +698,13 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
                 for x in range(w):
                     jb[x, l] = jr[x]
             cost = vol[bi]
-            _forward(cost, jb, ks, st, phi, sa, sb, sc, s, estar, endx)
+            _forward(cost, un, kr, d0, jb, ks, st, phi, sa, sb, sc, s, estar, endx)
             if solver == SOLVER_PATH:
-                _backtrack(cost, phi, jb, ks, st, estar, endx, pathi)
-                _finish_path(d0, cost, pathi, subpixel, row0, disp, flags, marg, fill, last, td, tf, tm)
+                _backtrack(cost, un, kr, phi, jb, ks, st, estar, endx, pathi)
+                _finish_path(d0, cost, un, kr, pathi, subpixel, row0, disp, flags, marg, fill, last, td, tf, tm)
             else:
-                _backward_decide(d0, cost, phi, estar, jb, ks, st, pa, pb, pc, sa, sb, sc, s, mcol, b,
+                _backward_decide(d0, cost, un, kr, phi, estar, jb, ks, st, pa, pb, pc, sa, sb, sc, s, mcol, b,
                                  bd, b2, right_val, right_best, win, best_m, margin)
-                _finish_block(d0, cost, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp,
+                _finish_block(d0, cost, un, kr, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp,
                               flags, marg, td, tf)
         s0 += nblk

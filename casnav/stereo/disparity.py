@@ -326,11 +326,15 @@ class _KernelJob:
                      float(round(p.kappa_occ * u)), int(p.lr_tol_px), bool(p.subpixel), SOLVERS[p.dp_solver])
 
     def reserve(self, n_slots: int) -> None:
-        """Scratch for ``n_slots`` spans running at once (kept by the matcher across calls)."""
+        """Scratch for ``n_slots`` spans running at once (kept by the matcher across calls): per
+        slot the cost volume, of the kernel images' dtype, and φ, float32."""
         m = self.m
-        need = K.work_size(self.w, int(m.params.ndisp))
-        if len(m._work) < n_slots or any(a.size < need for a in m._work[:n_slots]):
-            m._work = [np.empty(need, np.float32) for _ in range(n_slots)]
+        nd = int(m.params.ndisp)
+        dtype = np.int16 if int16_scale(m.params) else np.float32
+        need = K.volume_size(self.w, nd), K.work_size(self.w, nd)
+        if len(m._work) < n_slots or any(v.size < need[0] or v.dtype != dtype or f.size < need[1]
+                                         for v, f in m._work[:n_slots]):
+            m._work = [(np.empty(need[0], dtype), np.empty(need[1], np.float32)) for _ in range(n_slots)]
 
     def run(self, b0: int, b1: int, slot: int) -> None:
         """Row blocks b0 <= b < b1 with scratch ``slot`` (releases the GIL)."""
@@ -338,7 +342,7 @@ class _KernelJob:
         nd, r, kr, ks, start, lr_tol, subpixel, solver = self.args
         disp, flags, margin = self.m._out
         K.scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, self.unit, jump, b0, b1, nd, self.lo, self.hi, r, kr, ks,
-                             start, lr_tol, subpixel, solver, disp, flags, margin, self.m._work[slot])
+                             start, lr_tol, subpixel, solver, disp, flags, margin, *self.m._work[slot])
 
     def outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(disparity px, flags, margin), (H, W) each: views of the matcher's output buffers, valid
