@@ -64,6 +64,39 @@ def _like_impl(x, arr):
     return None
 
 
+def scaled(u, scale, arr):
+    """A uint8 pixel u times ``scale`` (float32) in the element type of the array ``arr``:
+    integer arithmetic for integer arrays (scale is then an integer), float32 otherwise."""
+    return u * scale
+
+
+@overload(scaled, inline="always")
+def _scaled_impl(u, scale, arr):
+    if isinstance(arr, types.Array):
+        cast = getattr(np, str(arr.dtype))
+        if isinstance(arr.dtype, types.Integer):
+            return lambda u, scale, arr: cast(np.int32(u) * np.int32(scale))
+        return lambda u, scale, arr: cast(np.float32(u) * scale)
+    return None
+
+
+def halve(x, arr):
+    """x / 2 in the element type of the array ``arr``: a shift for integers (the kernel images'
+    integers are even where they are halved), x · ½ for floats (in plain Python: x / 2)."""
+    return x / 2
+
+
+@overload(halve, inline="always")
+def _halve_impl(x, arr):
+    if isinstance(arr, types.Array):
+        cast = getattr(np, str(arr.dtype))
+        if isinstance(arr.dtype, types.Integer):
+            return lambda x, arr: cast(x >> 1)
+        half = cast(0.5)
+        return lambda x, arr: cast(x * half)
+    return None
+
+
 @njit(nogil=True, cache=True)
 def envelope_cols(img_t, scale, radius, v, lo, hi):
     """One channel of the kernel images, built straight in the kernel's transposed layout.
@@ -79,19 +112,19 @@ def envelope_cols(img_t, scale, radius, v, lo, hi):
     arrays took 1.5-2.5x as long: a 3-array scratch per call and six float transposes.)"""
     w, h = img_t.shape
     hq = v.shape[1]
-    half = np.float32(0.5)
     for x in range(w):
         src = img_t[x]
         vr = v[x]
-        top = np.float32(src[0]) * scale
-        bottom = np.float32(src[h - 1]) * scale
+        top = scaled(src[0], scale, v)
+        bottom = scaled(src[h - 1], scale, v)
         for j in range(min(radius, hq)):
             vr[j] = top
-        for j in range(radius, min(radius + h, hq)):
-            vr[j] = np.float32(src[j - radius]) * scale
+        inner = vr[radius:min(radius + h, hq)]  # (indices of a range: an offset index such as
+        for i in range(len(inner)):  # src[j - radius] is wrap-checked by numba and does not vectorise)
+            inner[i] = scaled(src[i], scale, v)
         for j in range(radius + h, hq):
             vr[j] = bottom
-    for x in range(w):
+    for x in range(w):  # (in the images' dtype: int16 arithmetic where they are int16)
         c = v[x]
         a = v[max(x - 1, 0)]
         b = v[min(x + 1, w - 1)]
@@ -99,8 +132,8 @@ def envelope_cols(img_t, scale, radius, v, lo, hi):
         hr = hi[x]
         for j in range(hq):
             cj = c[j]
-            aj = (cj + a[j]) * half
-            bj = (cj + b[j]) * half
+            aj = halve(like(cj + a[j], v), v)
+            bj = halve(like(cj + b[j], v), v)
             lr[j] = min(cj, min(aj, bj))
             hr[j] = max(cj, max(aj, bj))
 
@@ -117,14 +150,17 @@ def jump_rows(gray, min_step, reach, base, far, out):
     near = np.empty(w, np.uint8)
     for j in range(min(h, out.shape[0])):
         row = gray[j]
-        for x in range(1, w):
-            edge[x] = abs(np.int32(row[x]) - np.int32(row[x - 1])) >= min_step
+        cur, prv, e = row[1:], row[:w - 1], edge[1:]  # (range indices only: offset indices
+        for x in range(w - 1):  # such as row[x - 1] are wrap-checked by numba and do not vectorise)
+            e[x] = abs(np.int32(cur[x]) - np.int32(prv[x])) >= min_step
         near[:] = edge
-        for k in range(1, reach + 1):  # dilation along the row: loops over whole rows (SIMD)
+        for k in range(1, min(reach, w - 1) + 1):  # dilation along the row: loops over whole rows (SIMD)
+            a, b = near[:w - k], edge[k:]
             for x in range(w - k):
-                near[x] |= edge[x + k]
-            for x in range(k, w):
-                near[x] |= edge[x - k]
+                a[x] |= b[x]
+            a, b = near[k:], edge[:w - k]
+            for x in range(w - k):
+                a[x] |= b[x]
         o = out[j]
         for x in range(w):
             o[x] = base if near[x] else far
