@@ -6,7 +6,9 @@ every channel value v: U = 4 for the default intensity weight 0.25), hence every
 while |φ| < 2^24 / U (the orchestration checks this). The kernel images (BT envelopes) are
 either float32 in those units or, when every window sum fits (``disparity.int16_scale``),
 int16 holding U times them: the dissimilarities and both box sums then run on int16 vectors
-(twice the lanes per instruction) and the cost volume gets acc·(1/U), the same float32 values.
+(twice the lanes per instruction). The cost volume holds those box sums in the images' dtype;
+its readers make a cell's float32 cost, unit·sum − κ_r with unit = 1/U (``_match_cost``): the
+same values either way.
 
 The model of one scanline is Birchfield & Tomasi's (IJCV 1999): a sequence of matches
 (x, x − δ) obeying ordering and uniqueness, costing Σ c(x, δ) + Σ jump penalties, with
