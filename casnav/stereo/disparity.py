@@ -49,7 +49,7 @@ import cv2
 import numpy as np
 
 from casnav.stereo import _dp_kernels as K
-from casnav.stereo._c2f_kernels import band_histogram_ranges
+from casnav.stereo._c2f_kernels import block_bounds
 from casnav.stereo.params import DepthParams
 from casnav.stereo._post_kernels import post_rows
 from casnav.stereo.postprocess import fill_holes
@@ -407,28 +407,16 @@ class BTDPMatcher:
 
     def _bounds_from_coarse(self, coarse_px: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         """``coarse_bounds`` from the coarse disparity map (coarse px, NaN = invalid) of an
-        image of ``shape`` (H, W)."""
+        image of ``shape`` (H, W): per row block, ``block_bounds`` (grouped as ``group_bounds``)."""
         p = self.params
-        h, w = shape
-        nd = int(p.ndisp)
+        h = shape[0]
         # (a coarse pixel covers 2 columns and row_scale rows: ``_block_means``)
-        dc = coarse_px * np.float32(COARSE_SCALE)
+        dc = np.ascontiguousarray(coarse_px * np.float32(COARSE_SCALE), np.float32)
         n_blocks = -(-h // K.LANES)
-        lo = np.zeros(n_blocks, np.int64)
-        hi = np.full(n_blocks, nd, np.int64)
-        sy = 1.0 / self._row_scale
-        m = int(p.coarse_margin_px)
-        q = float(p.coarse_percentile)
-        b = np.arange(n_blocks)
-        y0 = np.floor(np.maximum(b * K.LANES - p.coarse_row_margin_px, 0) * sy).astype(np.int64)
-        y1 = np.maximum(np.ceil(np.minimum((b + 1) * K.LANES + p.coarse_row_margin_px, h) * sy).astype(np.int64),
-                        y0 + 1)
-        vlo, vhi, count = np.zeros(n_blocks), np.zeros(n_blocks), np.zeros(n_blocks, np.int64)
-        band_histogram_ranges(np.ascontiguousarray(dc, np.float32), y0, y1, q, COARSE_BIN_PX, vlo, vhi, count)
-        seen = count > 0  # (blocks with no valid coarse pixel search the full range)
-        lo[seen] = np.clip(np.floor(vlo[seen]).astype(np.int64) - m, 0, nd - 1)
-        hi[seen] = np.maximum(np.minimum(np.ceil(vhi[seen]).astype(np.int64) + m + 1, nd), lo[seen] + 1)
-        return group_bounds(lo, hi)
+        lo, hi = np.empty(n_blocks, np.int64), np.empty(n_blocks, np.int64)
+        block_bounds(dc, h, K.LANES, int(p.coarse_row_margin_px), self._row_scale, float(p.coarse_percentile),
+                     COARSE_BIN_PX, int(p.coarse_margin_px), int(p.ndisp), K.SUBBAND_BLOCKS, lo, hi)
+        return lo, hi
 
     def _run_spans(self, spans, run) -> None:
         """run(i) for every span; the calling thread takes span 0 (one thread hand-over fewer)."""
