@@ -307,13 +307,14 @@ class _KernelJob:
                              "float32 costs; use a smaller window_radius_px or downscale")
         n_blocks = -(-h // K.LANES)
         hp = n_blocks * K.LANES
-        if bounds is None:
-            bounds = (np.zeros(n_blocks, np.int64), np.full(n_blocks, nd, np.int64))
-        blk_lo, blk_hi = (np.ascontiguousarray(b, np.int64) for b in bounds)
-        if blk_lo.shape != (n_blocks,) or blk_hi.shape != (n_blocks,) or not (
-                (0 <= blk_lo).all() and (blk_lo < blk_hi).all() and (blk_hi <= nd).all()):
-            raise ValueError(f"bounds must be two ({n_blocks},) int arrays with 0 <= lo < hi <= ndisp")
-        self.lo, self.hi = group_bounds(blk_lo, blk_hi)
+        if bounds is None:  # (the full range: already grouped)
+            self.lo, self.hi = np.zeros(n_blocks, np.int64), np.full(n_blocks, nd, np.int64)
+        else:
+            blk_lo, blk_hi = (np.ascontiguousarray(b, np.int64) for b in bounds)
+            if blk_lo.shape != (n_blocks,) or blk_hi.shape != (n_blocks,) or not (
+                    (0 <= blk_lo).all() and (blk_lo < blk_hi).all() and (blk_hi <= nd).all()):
+                raise ValueError(f"bounds must be two ({n_blocks},) int arrays with 0 <= lo < hi <= ndisp")
+            self.lo, self.hi = group_bounds(blk_lo, blk_hi)
         self.n_blocks, self.n_disp = n_blocks, self.hi - self.lo
         self.m, self.h, self.w = m, h, w
         self.inputs = inputs
