@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from casnav.stereo import _dp_kernels as K
-from dataclasses import replace
-
 from casnav.stereo.disparity import BTDPMatcher, _prepare, group_bounds, int16_scale, jump_penalties, prefilter
 from casnav.stereo.params import DepthParams
 
@@ -142,7 +142,7 @@ CASES = [
     # (h, w, ndisp, radius, kappa_slant, subpixel, threads, prefilter, intensity weight)
     (5, 13, 5, 1, 3.0, False, 1, "none", 0.25),
     (3, 11, 4, 0, -1.0, False, 1, "xsobel", 0.25),
-    (18, 12, 6, 1, 2.0, True, 2, "xsobel+intensity", 0.25),
+    (18, 12, 6, 1, 2.0, True, 2, "xsobel+intensity", 0.5),  # int16 images at U = 2
     (4, 9, 3, 2, 5.0, True, 1, "xsobel+intensity", 0.25),
     (70, 10, 5, 0, -1.0, True, 2, "none", 0.25),  # two sub-band groups, one per thread
     (6, 12, 5, 3, 2.0, True, 1, "xsobel+intensity", 0.25),  # 7x7 sums overflow int16: float32 images
@@ -204,6 +204,7 @@ def test_int16_kernel_images_only_where_exact():
     every channel's envelope integral, and only where every window sum fits in int16."""
     p = DepthParams()  # x-derivative (cap 15) + intensity at 0.25, 5x5
     assert int16_scale(p) == 4  # 25 * 2 * 4 * (30 + 255 / 4) = 18,750
+    assert int16_scale(replace(p, intensity_weight=0.5)) == 2  # 25 * 2 * 2 * (30 + 255 / 2)
     assert int16_scale(replace(p, prefilter="none")) == 1  # 25 * 2 * 255
     assert int16_scale(replace(p, intensity_weight=0.3)) == 0  # never integral
     assert int16_scale(replace(p, window_radius_px=3)) == 0  # 49 * 2 * 4 * 93.75 > 32767
