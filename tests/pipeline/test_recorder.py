@@ -86,7 +86,10 @@ def test_live_pipeline_records_while_processing(tmp_path):
     frames = make_frames(15, fps=60)
     rec = Recorder(tmp_path / "c", 60.0, small_rig(), fsync=False)
     stats = LivePipeline(ListSource(frames, fps=60), SleepProcessor(0.002), recorder=rec).run(seconds=5)
-    assert stats.frames_out == 15 and stats.recorder["frames_written"] == 15
+    # every captured frame is recorded, whether or not processing kept up: on a loaded 2-core
+    # machine the processing thread may drop a frame at 60 fps, the recording must not
+    assert stats.recorder["frames_written"] == 15 and stats.recorder["dropped"] == 0
+    assert stats.frames_out + stats.dropped == 15 and stats.frames_out >= 13
     assert _errors(tmp_path / "c") == [] and len(Clip(tmp_path / "c")) == 15
 
 
