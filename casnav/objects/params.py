@@ -244,6 +244,10 @@ class ObjectParams:
                                           # on all three but false alarms up 1.1-6.4 per min and a new
                                           # static-walk event; not kept. Skipping the Mahalanobis gate for
                                           # tracks younger than 3 hits: 0.776 / 0.865, false alarms +3 / +6)
+                                          # (session 20, 8 at 640x400, re-measured: F1 0.900 / 0.929 /
+                                          # 0.917 -> 0.897 / 0.934 / 0.910, nearest hit 0.841 / 0.869 /
+                                          # 0.849 -> 0.832 / 0.878 / 0.844 on seeds 101-106, no static
+                                          # event either way; not kept)
     disparity_sigma_px: float = 0.1       # 1-sigma error of an object's (median) disparity, px
                                           # (0.2: approaching 0.906 -> 0.860, static_walk FA 0 -> 30/min;
                                           # session 18, at least its points' sigma / sqrt(n): F1 0.841 ->
