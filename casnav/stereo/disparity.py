@@ -173,14 +173,14 @@ def _block_means(gray: np.ndarray, size: tuple[int, int], row_scale: int = COARS
     return cv2.resize(gray, size, interpolation=cv2.INTER_AREA)
 
 
-def _prepare(gray: np.ndarray, params: DepthParams, hp: int, out=None):
+def _prepare(gray: np.ndarray, params: DepthParams, hp: int, out=None, scale: int | None = None):
     """Kernel images: transposed doubled weighted channels and their BT envelopes,
     (C, W, hp + 2r + LANES) each, row y at index y + r, edge-padded; int16 holding U times the
     values when ``int16_scale`` gives a U, else float32. out: None or three such arrays to fill
-    (reused buffers). Each channel is transposed as uint8 by OpenCV and built in that layout by
-    ``K.envelope_cols``."""
+    (reused buffers). scale: ``int16_scale(params)`` when the caller has it. Each channel is
+    transposed as uint8 by OpenCV and built in that layout by ``K.envelope_cols``."""
     r = int(params.window_radius_px)
-    u = int16_scale(params)
+    u = int16_scale(params) if scale is None else scale
     chans = prefilter(gray, params)
     shape = (len(chans), gray.shape[1], hp + 2 * r + K.LANES)  # LANES spare rows: whole vectors
     dtype = np.int16 if u else np.float32
@@ -318,8 +318,7 @@ class _KernelJob:
         self.n_blocks, self.n_disp = n_blocks, self.hi - self.lo
         self.m, self.h, self.w = m, h, w
         self.inputs = inputs
-        scale = int16_scale(p)
-        self.unit = 1.0 / scale if scale else 1.0  # (int16 kernel images hold U times the values: _prepare)
+        self.unit = 1.0 / m.int16_scale if m.int16_scale else 1.0  # (int16 images hold U times the values)
         if m._out is None or m._out[0].shape != (hp, w):  # reused across calls
             m._out = (np.empty((hp, w), np.float32), np.empty((hp, w), np.uint8), np.empty((hp, w), np.float32))
         self.args = (nd, r, float(round(p.kappa_r * u)),
@@ -331,7 +330,7 @@ class _KernelJob:
         slot the cost volume, of the kernel images' dtype, and φ, float32."""
         m = self.m
         nd = int(m.params.ndisp)
-        dtype = np.int16 if int16_scale(m.params) else np.float32
+        dtype = np.int16 if m.int16_scale else np.float32
         need = K.volume_size(self.w, nd), K.work_size(self.w, nd)
         if len(m._work) < n_slots or any(v.size < need[0] or v.dtype != dtype or f.size < need[1]
                                          for v, f in m._work[:n_slots]):
@@ -359,6 +358,7 @@ class BTDPMatcher:
         # (the parameters' own check, DepthParams.__post_init__, refused bad values already)
         self._row_scale = int(params.coarse_row_scale)
         self.params = params
+        self.int16_scale = int16_scale(params)  # U of the kernel images, 0 = float32 (see int16_scale)
         self._pool = ThreadPoolExecutor(params.threads) if params.threads > 1 else None
         self._work = []  # per-thread kernel scratch, reused across calls (see K.work_size)
         self._prep = [None, None]  # kernel images of the left and right image, reused
@@ -443,13 +443,13 @@ class BTDPMatcher:
         buffers); with ``parallel`` and a pool, the right image and the jumps on workers."""
         p = self.params
         if self._pool is None or not parallel:
-            left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
-            right = self._prep[1] = _prepare(right_gray, p, hp, self._prep[1])
+            left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0], self.int16_scale)
+            right = self._prep[1] = _prepare(right_gray, p, hp, self._prep[1], self.int16_scale)
             return left, right, jump_penalties(left_gray, p, hp)
         # (numba and OpenCV release the GIL) the right image on a worker, the left one and the
         # jumps (a fifth of an image's preparation) here: two threads, as many as the kernel's
-        right_job = self._pool.submit(_prepare, right_gray, p, hp, self._prep[1])
-        left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0])
+        right_job = self._pool.submit(_prepare, right_gray, p, hp, self._prep[1], self.int16_scale)
+        left = self._prep[0] = _prepare(left_gray, p, hp, self._prep[0], self.int16_scale)
         jump = jump_penalties(left_gray, p, hp)
         right = self._prep[1] = right_job.result()
         return left, right, jump
