@@ -749,6 +749,61 @@ def refine_rigid(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out,
 
 
 @njit(nogil=True, cache=True)
+def refit_selection(c, xy, disp, on_edge, background, max_points):
+    """(rows, n): (K,) int64 rows of the tracks a refit from window column ``c`` to the last one uses: seen
+    in both (finite position then, finite disparity then and now), on a depth edge in neither,
+    and ``background`` (N,) bool; more than ``max_points`` of them: ``max_points`` evenly spread
+    over the list, as ``idx[np.linspace(0, n - 1, max_points).astype(np.int64)]`` picks them;
+    n: how many qualified. xy: (N, W, 2), disp: (N, W), on_edge: (N, W) window arrays."""
+    n = disp.shape[0]
+    last = disp.shape[1] - 1
+    idx = np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        if (np.isfinite(disp[i, c]) and np.isfinite(disp[i, last]) and np.isfinite(xy[i, c, 0])
+                and not on_edge[i, c] and not on_edge[i, last] and background[i]):
+            idx[m] = i
+            m += 1
+    if m <= max_points:
+        return idx[:m].copy(), m
+    step = (m - 1) / (max_points - 1)  # numpy's linspace: i * step, the last one exactly the end
+    out = np.empty(max_points, np.int64)
+    for k in range(max_points - 1):
+        out[k] = idx[int(k * step)]
+    out[max_points - 1] = idx[m - 1]
+    return out, m
+
+
+@njit(nogil=True, cache=True)
+def refit_from_column(R, t, c, xy, disp, sigma_d, cov, rows, f, cx, cy, fB, log_out_value, em_iters,
+                      refine_iters, gn_step, min_improvement):
+    """``refine_rigid`` of the motion from window column ``c`` to the last one, from the guess
+    (R, t), on the tracks ``rows`` (``refit_selection``): their (x, y, d) and sigmas gathered from
+    the window arrays xy (N, W, 2), disp, sigma_d (N, W) px, cov (N, W, 3) px², every point's
+    outlier log density ``log_out_value`` (all have both disparities). Returns (R, t)."""
+    k = rows.shape[0]
+    last = disp.shape[1] - 1
+    obs0 = np.empty((k, 3))
+    obs1 = np.empty((k, 3))
+    sd0 = np.empty(k)
+    sd1 = np.empty(k)
+    cov0 = np.empty((k, 3))
+    cov1 = np.empty((k, 3))
+    for j in range(k):
+        i = rows[j]
+        obs0[j, 0], obs0[j, 1], obs0[j, 2] = xy[i, c, 0], xy[i, c, 1], disp[i, c]
+        obs1[j, 0], obs1[j, 1], obs1[j, 2] = xy[i, last, 0], xy[i, last, 1], disp[i, last]
+        sd0[j], sd1[j] = sigma_d[i, c], sigma_d[i, last]
+        for q in range(3):
+            cov0[j, q] = cov[i, c, q]
+            cov1[j, q] = cov[i, last, q]
+    log_out = np.full(k, log_out_value)
+    R2, t2, _, _, _, _ = refine_rigid(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out, em_iters,
+                                      refine_iters, gn_step, min_improvement)
+    return R2, t2
+
+
+@njit(nogil=True, cache=True)
 def judge_tracks(T, ref, xy, disp, sigma_d, cov, on_edge, edge_normal, near_disp, spread, contour,
                  contour_disparity, sigma_default, f, cx, cy, fB):
     """Squared normalised residual of every track against the camera motion from its reference

@@ -161,6 +161,23 @@ def refine_stereo_motion(R: np.ndarray, t: np.ndarray, obs0: np.ndarray, obs1: n
     return R, t
 
 
+def refine_window_motion(R: np.ndarray, t: np.ndarray, c: int, xy: np.ndarray, disparity_px: np.ndarray,
+                         sigma_disparity_px: np.ndarray, cov_px2: np.ndarray, rows: np.ndarray, geom: StereoGeometry,
+                         em_iterations: int = 8, refine_iterations: int = 5,
+                         min_depth_m: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+    """``refine_stereo_motion`` of the motion from window column ``c`` to the last one, on the
+    tracks ``rows`` (K,) int64 read straight from the window arrays (one kernel call, no
+    gathering in Python): xy (N, W, 2) px, disparity_px and sigma_disparity_px (N, W) px,
+    cov_px2 (N, W, 3) px²; every selected track must have finite positions and disparities in
+    both columns (``_mlesac_kernels.refit_selection``). The same motion as gathering the rows
+    into ``refine_stereo_motion``. Returns (R, t)."""
+    log_out = float(outlier_log_density(geom, np.full(1, 3), min_depth_m)[0])
+    return K.refit_from_column(np.ascontiguousarray(R, np.float64), np.ascontiguousarray(t, np.float64), int(c),
+                               xy, disparity_px, sigma_disparity_px, cov_px2, np.ascontiguousarray(rows, np.int64),
+                               geom.f_px, geom.cx, geom.cy, geom.fB, log_out, int(em_iterations),
+                               int(refine_iterations), _GN_STEP, _MIN_NLL_IMPROVEMENT)
+
+
 def compose(T_ab: np.ndarray, T_bc: np.ndarray) -> np.ndarray:
     """(4, 4) transform a→c from a→b and b→c (X_c = T_bc T_ab X_a)."""
     return T_bc @ T_ab

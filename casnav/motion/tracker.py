@@ -62,7 +62,8 @@ import numpy as np
 from casnav.errors import CasnavError
 from casnav.motion import _mlesac_kernels as K
 from casnav.motion import _klt_kernels as KK
-from casnav.motion.egomotion import StereoGeometry, fit_stereo_motion, invert, refine_stereo_motion, rigid, to_matrix
+from casnav.motion.egomotion import (StereoGeometry, fit_stereo_motion, invert, refine_window_motion, rigid,
+                                     to_matrix)
 from casnav.motion.edge_points import implied_reference_disparity, left_edge_tracks, own_depth_alternative
 from casnav.motion.evidence import TrackEvidence, birth_priors
 from casnav.motion.klt import KLTTracker, on_depth_edge, sample_disparity
@@ -407,23 +408,15 @@ class MotionTracker:
         previous frame's by this refit, and every younger column's motion refitted from it."""
         win = self.window
         p = self.params
-        cur_d = win.disparity_px[:, -1]
-        sel = (np.isfinite(win.disparity_px[:, c]) & np.isfinite(cur_d) & np.isfinite(win.xy[:, c, 0])
-               & ~win.on_edge[:, c] & ~win.on_edge[:, -1] & self._background)
-        if sel.sum() < p.min_points:
+        rows, n = K.refit_selection(c, win.xy, win.disparity_px, win.on_edge, self._background, p.refine_max_points)
+        if n < p.min_points:
             return None
-        idx = np.flatnonzero(sel)
-        if idx.size > p.refine_max_points:  # evenly spread over the track list (ids: oldest first)
-            sel = np.zeros_like(sel)
-            sel[idx[np.linspace(0, idx.size - 1, p.refine_max_points).astype(np.int64)]] = True
-        fit = refine_stereo_motion(guess[:3, :3], guess[:3, 3], np.column_stack((win.xy[sel, c], win.disparity_px[sel, c])),
-                                   np.column_stack((win.xy[sel, -1], cur_d[sel])), win.sigma_disparity_px[sel, c],
-                                   win.sigma_disparity_px[sel, -1], self.geom, p.sigma_track_px,
-                                   em_iterations=p.em_iterations, refine_iterations=p.refine_iterations,
-                                   min_depth_m=p.min_depth_m, cov0=win.cov_px2[sel, c], cov1=win.cov_px2[sel, -1])
-        if fit is None or not np.linalg.norm(fit[1] - guess[:3, 3]) <= p.refine_max_change_m:
-            return None  # too few tracks, or a refit that left the guess for another motion
-        return to_matrix(*fit)
+        R, t = refine_window_motion(guess[:3, :3], guess[:3, 3], c, win.xy, win.disparity_px, win.sigma_disparity_px,
+                                    win.cov_px2, rows, self.geom, em_iterations=p.em_iterations,
+                                    refine_iterations=p.refine_iterations, min_depth_m=p.min_depth_m)
+        if not np.linalg.norm(t - guess[:3, 3]) <= p.refine_max_change_m:
+            return None  # a refit that left the guess for another motion
+        return to_matrix(R, t)
 
     # ------------------------------------------------------------------ judges
     def _judge_stereo(self) -> _Fit:

@@ -6,7 +6,9 @@ import cv2
 import numpy as np
 import pytest
 
-from casnav.motion.egomotion import fit_stereo_motion, invert, stereo_residuals, to_matrix
+from casnav.motion import _mlesac_kernels as K
+from casnav.motion.egomotion import (fit_stereo_motion, invert, refine_stereo_motion, refine_window_motion,
+                                     stereo_residuals, to_matrix)
 from casnav.motion.mlesac import fit_homography
 from tests.motion.synth import GEOM, noisy, project, rotation, street_points
 
@@ -53,6 +55,48 @@ def test_recovers_camera_motion_and_movers(scene):
     assert flagged[s["label"] == 1].mean() > 0.95  # the crossing car
     assert flagged[s["label"] == 2].mean() > 0.8   # the walker keeping its depth
     assert abs(r.gamma - (~moving).mean()) < 0.05
+
+
+def _reference_selection(c, xy, disp, on_edge, background, max_points):
+    """The refit's track selection as numpy says it (mask, then evenly spread by linspace)."""
+    sel = (np.isfinite(disp[:, c]) & np.isfinite(disp[:, -1]) & np.isfinite(xy[:, c, 0])
+           & ~on_edge[:, c] & ~on_edge[:, -1] & background)
+    idx = np.flatnonzero(sel)
+    if idx.size > max_points:
+        idx = idx[np.linspace(0, idx.size - 1, max_points).astype(np.int64)]
+    return idx, int(sel.sum())
+
+
+@pytest.mark.parametrize("max_points", [3, 7, 150, 1000])
+def test_window_refit_equals_the_gathered_refit(scene, max_points):
+    """refit_selection + refine_window_motion read the window arrays in place and give exactly the
+    selection and the motion of gathering the rows in numpy into refine_stereo_motion."""
+    s = scene
+    rng = np.random.default_rng(5)
+    n, W, c = len(s["o0"]), 6, 2
+    xy = np.full((n, W, 2), np.nan, np.float32)
+    disp = np.full((n, W), np.nan, np.float32)
+    xy[:, c], disp[:, c] = s["o0"][:, :2], s["o0"][:, 2]
+    xy[:, -1], disp[:, -1] = s["o1"][:, :2], s["o1"][:, 2]
+    disp[rng.random(n) < 0.1, c] = np.nan             # no depth then
+    disp[rng.random(n) < 0.1, -1] = np.nan            # or now
+    xy[rng.random(n) < 0.05, c] = np.nan              # not tracked then
+    on_edge = rng.random((n, W)) < 0.05
+    background = rng.random(n) > 0.1
+    sd = rng.uniform(0.1, 0.3, (n, W)).astype(np.float32)
+    cov = np.tile(rng.uniform(0.05, 0.2, (n, 1, 1)), (1, W, 3)) * np.array([1.0, 0.1, 1.2])
+    rows, count = K.refit_selection(c, xy, disp, on_edge, background, max_points)
+    ref_rows, ref_count = _reference_selection(c, xy, disp, on_edge, background, max_points)
+    assert count == ref_count and np.array_equal(rows, ref_rows)
+    R0, t0 = rotation(0.0, 0.05, 0.0), np.array([0.0, 0.0, -0.6])
+    R, t = refine_window_motion(R0, t0, c, xy, disp, sd, cov, rows, GEOM)
+    g = lambda a, col: a[rows, col]  # noqa: E731
+    Rr, tr = refine_stereo_motion(R0, t0, np.column_stack((g(xy, c), g(disp, c))),
+                                  np.column_stack((g(xy, -1), g(disp, -1))), g(sd, c), g(sd, -1), GEOM, 0.5,
+                                  cov0=g(cov, c), cov1=g(cov, -1))
+    assert np.array_equal(R, Rr) and np.array_equal(t, tr)
+    if max_points >= 150:  # enough points: the refit finds the camera motion
+        assert np.linalg.norm(t - s["t"]) < 0.05
 
 
 def test_homography_misses_the_walker(scene):
