@@ -7,7 +7,9 @@ Frames (a sim scenario, GT disparity as the depth map) are rendered before timin
 runs over the same frames, round-robin per repeat so machine noise hits all alike; times are
 medians over frames and repeats. The baseline, timed in the same process, is plain OpenCV
 pyramidal LK (forward only, OpenCV defaults) on the same frames and points: the ratios say what
-the stage costs relative to the cheapest possible tracker. The bench's corners (4 px apart) keep
+the stage costs relative to the cheapest possible tracker. A second yardstick times the stage's own
+OpenCV LK calls alone (forward and backward with its window, levels and criteria, on 500 corners):
+the part of the cost target that no change to the rest of the stage can remove. The bench's corners (4 px apart) keep
 ~410 of 500 tracks alive on the default scene; the ``stereo6dof-dense`` row carries all 500 (weaker
 corners, 3 px apart, topped up every frame they fall 5 % short), which is what the issue's cost
 target names.
@@ -108,6 +110,25 @@ def baseline_lk(frames, max_corners: int) -> list[float]:
     return out
 
 
+def round_trip_lk(frames, params: MotionParams) -> list[float]:
+    """ms per frame of the stage's own tracking call pattern, OpenCV alone: LK forward and then
+    backward (the forward-backward check) with the stage's window, levels and stopping criteria,
+    on up to ``max_tracks`` corners of the previous frame picked as the dense row picks them.
+    The part of the stage's cost that is OpenCV's, whatever the rest of the stage does."""
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, params.lk_max_iterations, params.lk_epsilon_px)
+    lk = dict(winSize=(params.lk_window_px, params.lk_window_px), maxLevel=params.lk_levels, criteria=crit)
+    out = []
+    for (a, *_), (b, *_) in zip(frames[:-1], frames[1:]):
+        p = cv2.goodFeaturesToTrack(a, params.max_tracks, DENSE_CORNER_QUALITY, DENSE_CORNER_SPACING_PX)
+        if p is None:
+            continue
+        t0 = time.perf_counter()
+        q, _, _ = cv2.calcOpticalFlowPyrLK(a, b, p, None, **lk)
+        cv2.calcOpticalFlowPyrLK(b, a, q, None, **lk)
+        out.append((time.perf_counter() - t0) * 1e3)
+    return out
+
+
 def run_bench(scenario: str = "car_approach", seed: int = 1, seconds: float = 3.0, repeat: int = 3,
               max_tracks: int = 500, threads: int = 1, progress=None) -> dict:
     """Time both models (and the objects stage) on a rendered sim scenario. See module doc."""
@@ -127,9 +148,10 @@ def run_bench(scenario: str = "car_approach", seed: int = 1, seconds: float = 3.
         for p in params.values():  # warm-up: numba cache load / compile
             run_model(rig, frames[:4], p, seed)
         runs = {m: [] for m in params}
-        lk = []
+        lk, trip = [], []
         for _ in range(max(1, repeat)):
             lk += baseline_lk(frames, max_tracks)
+            trip += round_trip_lk(frames, params[DENSE])
             for m, p in params.items():
                 runs[m].append(run_model(rig, frames, p, seed))
     finally:
@@ -138,6 +160,7 @@ def run_bench(scenario: str = "car_approach", seed: int = 1, seconds: float = 3.
     lk_ms = float(np.median(lk))
     report = {"scenario": scenario, "seed": seed, "frames": len(frames), "size": list(rig.image_size),
               "max_tracks": max_tracks, "threads": threads, "repeat": repeat, "baseline_lk_ms": lk_ms,
+              "lk_round_trip_ms": float(np.median(trip)),
               "target_ms": TARGET_MS, "models": {}}
     for m, rs in runs.items():
         track = np.concatenate([r["track_ms"] for r in rs])
@@ -164,6 +187,9 @@ def format_table(report: dict) -> str:
              f"(corners {BENCH_CORNER_SPACING_PX:g} px apart), "
              f"{report['threads']} thread(s), medians over {report['repeat']} repeats",
              f"baseline: OpenCV LK forward only, defaults: {report['baseline_lk_ms']:.2f} ms/frame",
+             f"the stage's own OpenCV LK calls alone (forward + backward, its window, levels and criteria, "
+             f"{report['max_tracks']} corners): {report['lk_round_trip_ms']:.2f} ms/frame, "
+             f"{report['lk_round_trip_ms'] / report['target_ms']:.0%} of the target",
              f"{'model':16s} {'tracks':>6s} {'track':>7s} {'classify':>8s} {'motion':>7s} {'objects':>7s} "
              f"{'total':>7s} {'x LK':>5s} {'target':>6s}  point P / R"]
     for m, r in report["models"].items():
