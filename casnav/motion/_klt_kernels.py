@@ -239,6 +239,37 @@ def laplacian_difference_mean_abs(img):
     return total / ((h - 2) * (w - 2))
 
 
+@njit(nogil=True, cache=True)
+def free_mask(h, w, xi, yi, element, border):
+    """(H, W) uint8: 0 within the structuring element ``element`` ((2r+1, 2r+1) uint8, non-zero =
+    part of it) around each taken pixel (xi[i], yi[i]) (int, inside the image) and within
+    ``border`` px of the image edge, 255 elsewhere: what ``cv2.dilate`` of the taken pixels by
+    ``element``, inverted, gives (each taken pixel stamps the reflected element; pixels beyond
+    the image take no part), at the cost of the stamps instead of a pass over the image."""
+    mask = np.full((h, w), 255, np.uint8)
+    r = element.shape[0] // 2
+    for i in range(xi.shape[0]):
+        x, y = xi[i], yi[i]
+        for dy in range(-r, r + 1):
+            yy = y - dy
+            if yy < 0 or yy >= h:
+                continue
+            row = mask[yy]
+            el = element[dy + r]
+            for dx in range(-r, r + 1):
+                xx = x - dx
+                if 0 <= xx < w and el[dx + r] != 0:
+                    row[xx] = 0
+    b = min(border, h, w)
+    for y in range(h):
+        if y < b or y >= h - b:
+            mask[y, :] = 0
+        else:
+            mask[y, :b] = 0
+            mask[y, w - b:] = 0
+    return mask
+
+
 # kept corners per grid cell of side floor(min_distance): the corners of one cell are pairwise
 # >= min_distance apart while their coordinates differ by less than that, so at most 4 fit
 _CELL_CAPACITY = 8

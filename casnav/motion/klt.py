@@ -221,20 +221,14 @@ class KLTTracker:
         """(H, W) uint8 255 where no live track lies within radius_px and away from the border."""
         win = self.window
         h, w = shape
-        taken = np.zeros(shape, np.uint8)
         if len(win):
             xi = np.clip(np.rint(win.current_px[:, 0]).astype(np.int64), 0, w - 1)
             yi = np.clip(np.rint(win.current_px[:, 1]).astype(np.int64), 0, h - 1)
-            taken[yi, xi] = 1
+        else:
+            xi = yi = np.zeros(0, np.int64)
         r = max(1, int(round(radius_px)))
         disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-        mask = np.where(cv2.dilate(taken, disk) > 0, 0, 255).astype(np.uint8)
-        b = int(np.ceil(self.p.border_px)) + 1
-        mask[:b] = 0
-        mask[-b:] = 0
-        mask[:, :b] = 0
-        mask[:, -b:] = 0
-        return mask
+        return KK.free_mask(h, w, xi, yi, disk, int(np.ceil(self.p.border_px)) + 1)
 
     def _detect(self, gray: np.ndarray, mask: np.ndarray, want: int, min_distance_px: float) -> None:
         """Start up to ``want`` Shi–Tomasi corners inside mask, spaced by min_distance_px."""

@@ -142,3 +142,38 @@ def test_select_corners_matches_reference_on_plateaus_and_tiny_images():
         want, md = int(rng.integers(1, 40)), float(rng.choice([1.0, 2.0, 3.5]))
         np.testing.assert_array_equal(KK.select_corners(score, mask, want, 0.01, md),
                                       ref_select_corners(score, mask, want, 0.01, md))
+
+
+def ref_free_mask(shape, xi, yi, element, border):
+    """The obvious way: dilate the taken pixels by the element with OpenCV, invert, blank the border."""
+    import cv2
+
+    taken = np.zeros(shape, np.uint8)
+    taken[yi, xi] = 1
+    mask = np.where(cv2.dilate(taken, element) > 0, 0, 255).astype(np.uint8)
+    mask[:border] = 0
+    mask[-border:] = 0
+    mask[:, :border] = 0
+    mask[:, -border:] = 0
+    return mask
+
+
+def test_free_mask_equals_dilation_of_the_taken_pixels():
+    import cv2
+
+    rng = np.random.default_rng(1)
+    for shape in [(240, 320), (9, 7), (3, 50)]:
+        for r in (1, 3, 20):
+            element = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+            for n in (0, 1, 60):
+                for border in (1, 4):
+                    xi, yi = rng.integers(0, shape[1], n), rng.integers(0, shape[0], n)
+                    got = KK.free_mask(shape[0], shape[1], xi, yi, element, border)
+                    np.testing.assert_array_equal(got, ref_free_mask(shape, xi, yi, element, border))
+    # an asymmetric element is stamped reflected, as dilation does
+    element = np.zeros((5, 5), np.uint8)
+    element[2, 2:] = 1
+    xi, yi = np.array([10]), np.array([10])
+    got = KK.free_mask(20, 20, xi, yi, element, 1)
+    np.testing.assert_array_equal(got, ref_free_mask((20, 20), xi, yi, element, 1))
+    assert got[10, 8] == 0 and got[10, 12] == 255
