@@ -137,7 +137,13 @@ class MotionParams:
                                        # flagged moving, 2 corners each: F1 0.786 / 0.841 -> 0.793 / 0.837 on 101+102 /
                                        # 105+106 with the lost tracks counting as moving neighbours for
                                        # neighbour_prior_moving, 0.788 / 0.831 without; the crossings better, false alarms
-                                       # 9.6 / 16.1 -> 19.3 / 22.5 and 15.0 / 24.6 per min)
+                                       # 9.6 / 16.1 -> 19.3 / 22.5 and 15.0 / 24.6 per min; session 21, re-measured, 3 / 2 / 1
+                                       # at 320x240 101+102: F1 0.836 -> 0.831 / 0.834 / 0.826, nearest hit 0.728 -> 0.727 /
+                                       # 0.750 / 0.728, false alarms 6.4 -> 8.6 / 10.7 / 12.9 per min; 2 at 640x400: F1 0.900 ->
+                                       # 0.900, nearest hit 0.841 -> 0.847, false alarms 10.7 -> 12.9, the crossings found
+                                       # sooner and the cyclists' scenes with more false objects; corners also every frame where
+                                       # no track lies within 15 / 25 px at 320x240, 25 / 40 px at 640x400, for what comes into
+                                       # view: F1 0.826 / 0.832 and 0.886 / 0.901; not kept)
     focus_prob: float = 0.5            # tracks with moving_prob above this are focus points: corners are added densely around them
     focus_radius_px: float = 20.0      # radius around a focus point where denser corners are detected, px
     focus_min_distance_px: float = 3.0  # corner spacing (and "already tracked" radius) there, px

@@ -216,7 +216,11 @@ class ObjectParams:
                                           # hits: F1 0.788 / 0.791, FA 12.9 / 16.1/min, delay unchanged;
                                           # session 18, tentative tracks beyond 11 m surviving one
                                           # miss, for a far car's flickering detections: 0.841 / 0.860
-                                          # -> 0.836 / 0.859 on 101+102 / 105+106, FA 7.5 -> 10.7/min)
+                                          # -> 0.836 / 0.859 on 101+102 / 105+106, FA 7.5 -> 10.7/min;
+                                          # session 21, a track confirmed at its 2nd hit when its and
+                                          # the detection's scores are >= 0.9 / 0.95: F1 0.836 ->
+                                          # 0.834 / 0.835 at 320x240 101+102, FA 6.4 -> 9.6 / 7.5/min,
+                                          # delay unchanged: the points' evidence needs as many frames)
     max_missed: int = 4                   # frames a track survives unmatched (coasting), then dropped
     duplicate_overlap: float = 0.6        # a reported track whose box lies this much (fraction of the
                                           # smaller box) inside a better track's, at a compatible
