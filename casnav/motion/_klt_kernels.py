@@ -296,10 +296,18 @@ def select_corners(score, mask, max_corners, quality, min_distance):
     first, as OpenCV orders them), each kept only if no stronger kept corner lies closer than
     ``min_distance`` px; at most ``max_corners``. Returns (M, 2) float32 (x, y) px."""
     h, w = score.shape
-    best = np.float32(0)
+    # the best masked score, taken on the scores' bit patterns as int32: for float32 >= 0 their
+    # order is the same, and a negative score (a zero eigenvalue's rounding) loses to 0 either
+    # way; an integer maximum vectorises, a float one (NaN rules) does not (86 -> 6 us at 320x240)
+    bits = np.ascontiguousarray(score).view(np.int32)
+    best_bits = np.int32(0)
     for y in range(h):
+        r, m = bits[y], mask[y]
+        row_best = np.int32(0)
         for x in range(w):
-            best = max(best, score[y, x] if mask[y, x] != 0 else np.float32(0))
+            row_best = max(row_best, r[x] if m[x] != 0 else np.int32(0))
+        best_bits = max(best_bits, row_best)
+    best = np.array([best_bits], np.int32).view(np.float32)[0]
     thresh = np.float64(best) * quality
     # candidates: masked interior pixels above the threshold that no 3x3 neighbour exceeds (the
     # 3x3 maximum taken separably, rows through a ring of three row maxima: branch-free loops)

@@ -138,6 +138,8 @@ def test_select_corners_matches_reference_on_plateaus_and_tiny_images():
     for _ in range(150):
         h, w = (int(v) for v in rng.integers(1, 24, 2))
         score = (np.round(rng.random((h, w)) * rng.choice([3, 8, 1000])) / 8).astype(np.float32)
+        if rng.random() < 0.3:  # a zero eigenvalue's rounding: some scores slightly below 0
+            score[rng.random((h, w)) < 0.3] = -np.float32(1e-7)
         mask = np.where(rng.random((h, w)) < 0.8, 255, 0).astype(np.uint8)
         want, md = int(rng.integers(1, 40)), float(rng.choice([1.0, 2.0, 3.5]))
         np.testing.assert_array_equal(KK.select_corners(score, mask, want, 0.01, md),
