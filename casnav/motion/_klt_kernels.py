@@ -311,7 +311,7 @@ def select_corners(score, mask, max_corners, quality, min_distance):
     thresh = np.float64(best) * quality
     # candidates: masked interior pixels above the threshold that no 3x3 neighbour exceeds (the
     # 3x3 maximum taken separably, rows through a ring of three row maxima: branch-free loops)
-    flag = np.zeros((h, w), np.uint8)
+    flag = np.zeros(-(-(h * w) // 8) * 8, np.uint8)  # (row-major, padded to whole 8-byte words)
     ring = np.empty((3, w), np.float32)
     n = 0
     for y in range(min(h, 2)):
@@ -319,21 +319,25 @@ def select_corners(score, mask, max_corners, quality, min_distance):
     for y in range(1, h - 1):
         _row_max3(score[y + 1], ring[(y + 1) % 3])
         a, b, c = ring[(y - 1) % 3], ring[y % 3], ring[(y + 1) % 3]
-        r, mr, f = score[y], mask[y], flag[y]
+        r, mr, f = score[y], mask[y], flag[y * w:(y + 1) * w]
         for x in range(1, w - 1):
             ok = (mr[x] != 0) & (np.float64(r[x]) > thresh) & (r[x] >= max(max(a[x], b[x]), c[x]))
             f[x] = ok
             n += ok
-    vals = np.empty(n, np.float32)
-    pos = np.empty(n, np.int64)
+    # strongest first, equal scores the later pixel first: one int64 key per candidate, its score's
+    # bits (> 0, ordered as the scores) above its row-major index, sorted once (the keys are
+    # unique, so any sort gives that order); the sparse flags are found 8 bytes at a time
+    keys = np.empty(n, np.int64)
+    sb = bits.reshape(-1)
+    words = flag.view(np.uint64)
     n = 0
-    for y in range(h - 2, 0, -1):  # reverse row-major: the stable sort then puts later pixels first
-        for x in range(w - 2, 0, -1):
-            if flag[y, x]:
-                vals[n] = -score[y, x]
-                pos[n] = y * w + x
-                n += 1
-    order = np.argsort(vals[:n], kind="mergesort")
+    for i in range(words.size):
+        if words[i] != 0:
+            for p in range(8 * i, 8 * i + 8):
+                if flag[p]:
+                    keys[n] = (np.int64(sb[p]) << 32) | p
+                    n += 1
+    keys.sort()
     cell = max(1, int(math.floor(min_distance)))
     gh = (h + cell - 1) // cell
     gw = (w + cell - 1) // cell
@@ -342,12 +346,12 @@ def select_corners(score, mask, max_corners, quality, min_distance):
     md2 = min_distance * min_distance
     out = np.empty((min(max_corners, n), 2), np.float32)
     m = 0
-    for k in range(n):
+    for k in range(n - 1, -1, -1):
         if m >= max_corners:
             break
-        i = order[k]
-        x = pos[i] % w
-        y = pos[i] // w
+        p = keys[k] & 0xFFFFFFFF
+        x = p % w
+        y = p // w
         gx = x // cell
         gy = y // cell
         good = True
@@ -361,7 +365,7 @@ def select_corners(score, mask, max_corners, quality, min_distance):
                         good = False
         if not good:
             continue
-        items[gy, gx, count[gy, gx]] = pos[i]
+        items[gy, gx, count[gy, gx]] = p
         count[gy, gx] += 1
         out[m, 0] = x
         out[m, 1] = y
