@@ -7,12 +7,12 @@ Frames (a sim scenario, GT disparity as the depth map) are rendered before timin
 runs over the same frames, round-robin per repeat so machine noise hits all alike; times are
 medians over frames and repeats. The baseline, timed in the same process, is plain OpenCV
 pyramidal LK (forward only, OpenCV defaults) on the same frames and points: the ratios say what
-the stage costs relative to the cheapest possible tracker. A second yardstick times the stage's own
-OpenCV LK calls alone (forward and backward with its window, levels and criteria, on 500 corners):
-the part of the cost target that no change to the rest of the stage can remove. The bench's corners (4 px apart) keep
-~410 of 500 tracks alive on the default scene; the ``stereo6dof-dense`` row carries all 500 (weaker
-corners, 3 px apart, topped up every frame they fall 5 % short), which is what the issue's cost
-target names.
+the stage costs relative to the cheapest possible tracker. A second yardstick times the stage's
+own OpenCV LK calls alone (forward and backward with its window, levels and criteria, on 500
+corners): the part of the cost target that no change to the rest of the stage can remove. The
+bench's corners (4 px apart) keep ~410 of 500 tracks alive on the default scene; the
+``stereo6dof-dense`` row carries all 500 (weaker corners, 3 px apart, topped up every frame they
+fall 5 % short), which is what the issue's cost target names.
 """
 
 from __future__ import annotations

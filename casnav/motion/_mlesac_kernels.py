@@ -750,11 +750,12 @@ def refine_rigid(R, t, obs0, obs1, sd0, sd1, cov0, cov1, f, cx, cy, fB, log_out,
 
 @njit(nogil=True, cache=True)
 def refit_selection(c, xy, disp, on_edge, background, max_points):
-    """(rows, n): (K,) int64 rows of the tracks a refit from window column ``c`` to the last one uses: seen
-    in both (finite position then, finite disparity then and now), on a depth edge in neither,
-    and ``background`` (N,) bool; more than ``max_points`` of them: ``max_points`` evenly spread
-    over the list, as ``idx[np.linspace(0, n - 1, max_points).astype(np.int64)]`` picks them;
-    n: how many qualified. xy: (N, W, 2), disp: (N, W), on_edge: (N, W) window arrays."""
+    """(rows, n): (K,) int64 rows of the tracks a refit from window column ``c`` to the last one
+    uses: seen in both (finite position then, finite disparity then and now), on a depth edge in
+    neither, and ``background`` (N,) bool; of more than ``max_points``, ``max_points`` evenly
+    spread over the track list (ids: oldest first), as ``idx[np.linspace(0, n - 1,
+    max_points).astype(np.int64)]`` picks them; n: how many qualified. xy: (N, W, 2), disp:
+    (N, W), on_edge: (N, W) window arrays."""
     n = disp.shape[0]
     last = disp.shape[1] - 1
     idx = np.empty(n, np.int64)
