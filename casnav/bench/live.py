@@ -3,7 +3,10 @@
 A clip or simulation is replayed at F frames/s whatever its own rate (looping if it is shorter
 than S). As in ``casnav run``, a throwaway processor warms up first (numba kernels load or
 compile), so the run measures the steady state. The last stdout line is JSON with ``frames_in``,
-``frames_out``, ``dropped``, ``fps_out`` and ``latency_ms`` {p50, p95, max} (capture -> sound update).
+``frames_out``, ``skipped``, ``dropped``, ``fps_out`` and ``latency_ms`` {p50, p95, max} (capture ->
+sound update). The frames keep their recorded times, so a 15 fps clip paced faster is a stress
+test: every frame is analysed (a clip recorded faster than ``MotionParams.analysis_fps`` is thinned
+to it, its ``skipped`` frames apart from the ``dropped`` ones, whose percentage is of the rest).
 """
 
 from __future__ import annotations
@@ -49,9 +52,11 @@ def bench_live(spec: str, fps: float, seconds: float, config=None, *, calib=None
         stats = run_live(src, cfg, audio=audio, seconds=seconds, stop_event=stop_event)
         size = list(src.rig.image_size) if src.rig is not None else None
     out = stats.to_json()
-    drop_pct = 100.0 * stats.dropped / stats.frames_in if stats.frames_in else 0.0
+    offered = stats.frames_in - stats.skipped  # (a source faster than the analysis rate is thinned)
+    drop_pct = 100.0 * stats.dropped / offered if offered > 0 else 0.0
     out = {"source": spec, "size": size, "fps_in": fps, "frames_in": out["frames_in"],
-           "frames_out": out["frames_out"], "dropped": out["dropped"], "dropped_pct": round(drop_pct, 2),
+           "frames_out": out["frames_out"], "skipped": out["skipped"], "dropped": out["dropped"],
+           "dropped_pct": round(drop_pct, 2),
            "fps_out": out["fps_out"], "latency_ms": {k: out["latency_ms"].get(k) for k in ("p50", "p95", "max")},
            "detect_latency_ms": {k: out["detect_latency_ms"].get(k) for k in ("p50", "p95", "max")},
            "corrupt": out["corrupt"], "events": out["events"], "seconds": out["seconds"], "error": out["error"]}
@@ -70,7 +75,8 @@ def run(args) -> int:
         out = bench_live(args.source, args.fps, args.seconds, load_config(args.config), calib=args.calib,
                          audio=args.audio, stop_event=stop)
     lat = out["latency_ms"]
-    print(f"{out['frames_in']} in, {out['frames_out']} out ({out['fps_out']} fps), {out['dropped']} dropped "
+    print(f"{out['frames_in']} in, {out['skipped']} skipped, {out['frames_out']} out ({out['fps_out']} fps), "
+          f"{out['dropped']} dropped "
           f"({out['dropped_pct']} %), latency p50 {lat['p50']} ms, p95 {lat['p95']} ms, max {lat['max']} ms",
           file=sys.stderr)
     print(json.dumps(out))

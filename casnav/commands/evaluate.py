@@ -21,6 +21,8 @@ def register(sub) -> None:
     p.add_argument("--size", default="320x240", metavar="WxH",
                    help="image size of the --sim-seeds clips (default 320x240; the OAK-D's own: 640x400)")
     p.add_argument("--seconds", type=float, default=4.0, help="length of the --sim-seeds clips, s (default 4)")
+    p.add_argument("--fps", type=float, default=15.0,
+                   help="frame rate of the --sim-seeds clips, frames/s (default 15; the OAK-D runs at 30)")
     p.add_argument("--config", help="TOML configuration of the replay (e.g. [motion] model = \"homography\")")
     p.add_argument("--detections", nargs="+", metavar="DIR",
                    help="replay output folders (detections.jsonl, masks/), one per clip, in order; "
@@ -99,7 +101,8 @@ def run(args) -> int:
         from casnav.sim.suite import suite_clips
 
         clips += [str(c) for c in suite_clips(args.sim_seeds, Path(out) / "clips", parse_size(args.size),
-                                              seconds=args.seconds, progress_factory=factory)]
+                                              fps=args.fps, seconds=args.seconds,
+                                              progress_factory=factory)]
     if not clips:
         raise CasnavError("eval: give CLIP folders, or --sim-seeds to score the sim scenarios")
     config = None

@@ -39,6 +39,9 @@ def print_summary(out: Path) -> None:
     s = json.loads((out / "summary.json").read_text())
     print(f"{s['frames']} frames in {s['wall_s']:.1f} s ({s['fps_processed']} fps), "
           f"{s['frames_with_objects']} with moving objects")
+    if s.get("skipped"):
+        print(f"  {s['skipped']} of {s['frames_read']} frames skipped: the clip is faster than the analysis rate "
+              f"(analysed at {s['analysis_fps']} fps; [motion] analysis_fps)")
     for stage, v in s["stage_ms"].items():
         print(f"  {stage:>8}: median {v['median']:7.2f} ms   p95 {v['p95']:7.2f} ms")
     print(f"outputs in {out}/: " + ", ".join(sorted(p.name for p in out.iterdir())))

@@ -78,8 +78,10 @@ def status_line(stats) -> None:
 
 def format_summary(stats) -> str:
     lat, det = stats.latency_ms, stats.detect_latency_ms
-    pct = 100.0 * stats.dropped / stats.frames_in if stats.frames_in else 0.0
-    lines = [f"{stats.frames_in} frames in, {stats.frames_out} processed ({stats.fps_out:.1f} fps), "
+    offered = stats.frames_in - stats.skipped  # skipped: thinned to the analysis rate, by design
+    pct = 100.0 * stats.dropped / offered if offered > 0 else 0.0
+    skipped = f" ({stats.skipped} skipped: faster than the analysis rate)" if stats.skipped else ""
+    lines = [f"{stats.frames_in} frames in{skipped}, {stats.frames_out} processed ({stats.fps_out:.1f} fps), "
              f"{stats.dropped} dropped ({pct:.1f} %), {stats.corrupt} corrupt, in {stats.seconds:.1f} s"]
     if lat.get("count"):
         lines.append(f"latency capture->sound  p50 {lat['p50']:.1f} ms  p95 {lat['p95']:.1f} ms  max {lat['max']:.1f} ms")

@@ -222,9 +222,27 @@ class ObjectScores:
                 "frames": self.frames, "duration_s": round(self.duration_s, 3)}
 
 
+def warn_range_entries(gt_frames: Sequence[tuple[float, Sequence[GTObject]]],
+                       params: EvalParams = EvalParams()) -> dict[int, float]:
+    """GT id -> the first time, s, it is counted (``counted_objects``) within ``warn_range_m``;
+    gt_frames: (t_s, GT objects) of consecutive clip frames, in time order."""
+    out: dict[int, float] = {}
+    for t_s, gt in gt_frames:
+        counted, _ = counted_objects(gt, params)
+        for o in counted:
+            if o.depth_m <= params.warn_range_m and o.id not in out:
+                out[o.id] = float(t_s)
+    return out
+
+
 def score_objects(frames: Sequence[FrameRecord], duration_s: float,
-                  params: EvalParams = EvalParams()) -> tuple[ObjectScores, list[FrameMatch]]:
-    """Score a clip's processed frames (in time order); ``duration_s``: the clip's duration, s."""
+                  params: EvalParams = EvalParams(),
+                  entered_s: dict[int, float] | None = None) -> tuple[ObjectScores, list[FrameMatch]]:
+    """Score a clip's processed frames (in time order); ``duration_s``: the time they cover, s.
+    ``entered_s``: GT id -> time it first came within ``warn_range_m``, s, read off every frame
+    of the clip (``warn_range_entries``: a clip analysed at a lower rate than it was recorded
+    has frames without detections, where an object may come within range); None = from
+    ``frames``. Only objects counted within range in ``frames`` have a delay either way."""
     rates = gt_range_rates(frames)
     by_frame: dict[int, dict[int, float]] = {}
     for (k, gid), v in rates.items():
@@ -266,7 +284,7 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
         counted_ids = set(m.counted)
         for o in fr.gt:
             if o.id in counted_ids and o.depth_m <= params.warn_range_m and o.id not in entered:
-                entered[o.id] = fr.t_s
+                entered[o.id] = fr.t_s if entered_s is None else min(fr.t_s, entered_s.get(o.id, fr.t_s))
         for gid, _, _ in m.matches:
             if gid in entered and gid not in detected:
                 detected.add(gid)

@@ -15,13 +15,14 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import cv2
 import numpy as np
 
 from casnav.errors import CasnavError
-from casnav.evaluate.object_metrics import FrameMatch, FrameRecord, ObjectScores, score_objects
+from casnav.evaluate.object_metrics import (FrameMatch, FrameRecord, ObjectScores, score_objects,
+                                            warn_range_entries)
 from casnav.evaluate.params import EvalParams
 from casnav.evaluate.pixel_metrics import PixelScores, frame_pixel_scores
 from casnav.types import GTObject
@@ -90,6 +91,32 @@ def objects_from_ids(moving_ids: np.ndarray, disparity_px: np.ndarray | None, ri
     return tuple(out)
 
 
+def scored_duration_s(t_s: Sequence[float], fps: float) -> float:
+    """The time the scored frames cover, s: their span plus one typical gap between them (the
+    median; 1/fps for a single frame), so n consecutive frames cover n/fps and a clip analysed at
+    half its frame rate (``casnav.pipeline.rate``) or with dropped frames still covers its length."""
+    t = np.asarray(t_s, np.float64)
+    if t.size < 2:
+        return float(t.size) / fps
+    return float(t[-1] - t[0] + np.median(np.diff(t)))
+
+
+def _gt_objects_between(clip, first: int, last: int):
+    """(t_s, GT objects) of every clip frame first..last that has object ground truth."""
+    for i in range(first, last + 1):
+        objs = clip.gt_objects(i)
+        if objs is None:
+            gt = clip.frame(i).gt
+            if gt is None:
+                continue
+            objs = gt.objects
+            if objs is None and gt.moving_ids is not None:
+                objs = objects_from_ids(gt.moving_ids, gt.disparity_px, clip.rig)
+            if objs is None:
+                continue
+        yield float(clip.timestamps[i]), tuple(objs)
+
+
 def evaluate_clip(clip, detections_path, masks_dir=None, params: EvalParams = EvalParams(),
                   progress: Callable[[int, int], None] | None = None) -> ClipScores:
     """Score one clip. clip: a path ``open_clip`` reads, or an opened clip.
@@ -139,8 +166,11 @@ def evaluate_clip(clip, detections_path, masks_dir=None, params: EvalParams = Ev
     if not records:
         raise CasnavError(f"{clip.path}: none of the {len(frames)} frames with detections has ground truth "
                           "(gt/objects.jsonl or gt/moving); evaluation needs ground truth")
-    duration = len(records) / clip.fps  # the scored frames' time
-    obj, matches = score_objects(records, duration, params)
+    duration = scored_duration_s([r.t_s for r in records], clip.fps)
+    entered = None
+    if len(frames) < frames[-1] - frames[0] + 1:  # frames without detections (thinned or dropped)
+        entered = warn_range_entries(_gt_objects_between(clip, frames[0], frames[-1]), params)
+    obj, matches = score_objects(records, duration, params, entered)
     path = Path(clip.path)
     return ClipScores(path.name, str(path), obj, pixels, tuple(records), tuple(matches))
 

@@ -18,6 +18,11 @@ EDGE_MODES = ("skip", "contour")
 class MotionParams:
     # ---------------------------------------------------------------- background model
     model: str = "stereo6dof"          # "stereo6dof" (R, t from stereo depth) or "homography" (paper)
+    analysis_fps: float = 15.0         # frames/s the pipeline analyses at most: every count of frames here (window,
+                                       # evidence, replenishment, the objects' confirmation) was tuned at 15 fps, so a
+                                       # faster source is thinned evenly to about this rate (casnav.pipeline.rate; 0 =
+                                       # every frame). 30 fps analysed frame by frame, 320x240 101+102: F1 0.700,
+                                       # nearest hit 0.597, 25.7 false alarms/min, against 0.836 / 0.728 / 6.4 at 15 fps
     window_frames: int = 10            # frames in the sliding trajectory window (model fitted first→last)
                                        # (until session 14: 6 for all points; see near_window_frames)
                                        # (e2e sim 101+102: 4 -> recall 0.61→0.43; 8 / 10 -> false alarms 15→34 / 45 per min;
@@ -313,6 +318,8 @@ class MotionParams:
     def __post_init__(self) -> None:
         if self.model not in MODELS:
             raise ValueError(f"MotionParams.model must be one of {MODELS}, got {self.model!r}")
+        if not self.analysis_fps >= 0.0:
+            raise ValueError(f"MotionParams.analysis_fps must be >= 0 (0 = every frame), got {self.analysis_fps}")
         if self.window_frames < 2:
             raise ValueError(f"MotionParams.window_frames must be >= 2, got {self.window_frames}")
         if not (self.near_window_frames == 0 or self.near_window_frames >= 2):

@@ -31,6 +31,7 @@ from casnav.errors import CasnavError, DeviceError
 from casnav.pipeline.latency import LatencyMeter
 from casnav.pipeline.params import LiveParams
 from casnav.pipeline.queues import LatestQueue, QueueClosed
+from casnav.pipeline.rate import FrameGate
 from casnav.sources.base import CorruptFrame, SourceLost, check_frame
 from casnav.types import FrameResult, StereoFrame
 
@@ -47,15 +48,18 @@ class LiveStats:
     """Summary of a live run (``to_json()`` is what ``casnav bench live --json`` prints).
 
     frames_in: frames delivered by the source (corrupt ones included).
-    frames_out: frames fully processed.  dropped: frames discarded unprocessed because a newer
-    one arrived.  corrupt: frames rejected by the frame check.  seconds: wall time of the run.
-    latency_ms: capture → sound update (capture → detection when there is no sound path),
-    {count, p50, p95, max}.  detect_latency_ms: capture → detection.  events: (t_s since start,
-    name) status events.  output_dropped: per output thread, results it skipped.
+    frames_out: frames fully processed.  skipped: frames left out by design, a source faster than
+    the analysis rate being thinned to it (``casnav.pipeline.rate``).  dropped: frames discarded
+    unprocessed because a newer one arrived.  corrupt: frames rejected by the frame check.
+    seconds: wall time of the run.  latency_ms: capture → sound update (capture → detection when
+    there is no sound path), {count, p50, p95, max}.  detect_latency_ms: capture → detection.
+    events: (t_s since start, name) status events.  output_dropped: per output thread, results it
+    skipped.
     """
 
     frames_in: int = 0
     frames_out: int = 0
+    skipped: int = 0
     dropped: int = 0
     corrupt: int = 0
     processing_errors: int = 0
@@ -74,7 +78,8 @@ class LiveStats:
         return self.frames_out / self.seconds if self.seconds > 0 else 0.0
 
     def to_json(self) -> dict:
-        return {"frames_in": self.frames_in, "frames_out": self.frames_out, "dropped": self.dropped,
+        return {"frames_in": self.frames_in, "frames_out": self.frames_out, "skipped": self.skipped,
+                "dropped": self.dropped,
                 "corrupt": self.corrupt, "processing_errors": self.processing_errors,
                 "reconnects": self.reconnects, "seconds": round(self.seconds, 3),
                 "fps_out": round(self.fps_out, 2), "latency_ms": self.latency_ms,
@@ -129,7 +134,10 @@ class LivePipeline:
         self._overloaded = False
         self._last_frame_t = clock()
         self._t0 = clock()
-        self._window: deque = deque()  # (frames_in, dropped) at recent processed frames
+        self._window: deque = deque()  # (frames offered for analysis, dropped) at recent processed frames
+        # the same thinning to the analysis rate as a replay (processors without a config: every frame)
+        cfg = getattr(processor, "config", None)
+        self.gate = FrameGate(cfg.motion.analysis_fps if cfg is not None and cfg.motion is not None else 0.0)
         self._expected_size = None if source.rig is None else tuple(source.rig.image_size)
         self._audio_failed = False
         self._haptics_failed = False
@@ -276,7 +284,10 @@ class LivePipeline:
                     if self._expected_size is None:
                         self._expected_size = frame.size
                     if self.recorder is not None:
-                        self.recorder.submit(frame)
+                        self.recorder.submit(frame)  # (every frame: a recording keeps the camera's rate)
+                    if not self.gate.take(frame.t_s):
+                        self.stats.skipped += 1
+                        continue
                     self.capture_q.put(_Captured(frame, t_cap))
                 log.info("%s: end of stream", self.source.name)
                 self.capture_q.close()
@@ -291,6 +302,7 @@ class LivePipeline:
                     return
                 try:
                     self.source.reopen()
+                    self.gate.reset()
                     self.stats.reconnects += 1
                     attempts = 0
                     log.warning("%s: reopened", self.source.name)
@@ -384,7 +396,7 @@ class LivePipeline:
     def _check_overload(self) -> None:
         p = self.params
         n = p.overload_window_frames
-        in1, d1 = self.stats.frames_in, self._dropped()
+        in1, d1 = self.stats.frames_in - self.stats.skipped, self._dropped()
         w = self._window
         w.append((in1, d1))
         while len(w) > 2 and in1 - w[1][0] >= n:  # keep just over the last n captured frames

@@ -8,7 +8,10 @@
   summary.json       frames, fps, per-stage milliseconds, drops
 
 Every frame goes through the same ``FrameProcessor`` as ``casnav run``; only the timing differs
-(replay processes every frame, as fast as it can, so nothing is dropped).
+(replay processes the frames as fast as it can, so nothing is dropped). As live, a clip faster
+than the analysis rate (``MotionParams.analysis_fps``) is thinned evenly (``casnav.pipeline.rate``):
+the skipped frames get no detection line and no mask, and the video shows them with the last
+result, which is what the wearer hears until the next one.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import cv2
 import numpy as np
 
 from casnav.errors import CasnavError
+from casnav.pipeline.rate import FrameGate
 
 ProgressFn = Callable[[int, int], None]  # (frames done, frames total)
 
@@ -68,6 +72,7 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
         (out_dir / "masks").mkdir(exist_ok=True)
 
     processor = FrameProcessor(clip.rig, config, seed=seed)
+    gate = FrameGate(config.motion.analysis_fps)
     stats = StageStats()
     video_out = None
     sonifier = None
@@ -82,8 +87,10 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
         sonifier = OfflineSonifier(config.sound, clip.rig)
     t_first = None
     t_last = None
-    n_done = 0
+    n_done = 0  # frames read (analysed or skipped)
+    n_analysed = 0
     n_with_objects = 0
+    result = None
     wall0 = time.perf_counter()
     det_path = out_dir / "detections.jsonl"
     try:
@@ -94,19 +101,21 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
                 if t_first is None:
                     t_first = frame.t_s
                 t_last = frame.t_s
-                result = processor.process(frame)
-                stats.add(dict(result.stage_ms, total=result.latency_ms))
-                det.write(json.dumps(result.to_json()) + "\n")
-                det.flush()
-                if masks and result.mask is not None:
-                    cv2.imwrite(str(out_dir / "masks" / f"{frame.index:06d}.png"),
-                                result.mask.astype(np.uint16))
-                if video_out is not None:
+                if gate.take(frame.t_s):
+                    result = processor.process(frame)
+                    stats.add(dict(result.stage_ms, total=result.latency_ms))
+                    det.write(json.dumps(result.to_json()) + "\n")
+                    det.flush()
+                    if masks and result.mask is not None:
+                        cv2.imwrite(str(out_dir / "masks" / f"{frame.index:06d}.png"),
+                                    result.mask.astype(np.uint16))
+                    if sonifier is not None:
+                        # The cue starts when the frame would have been processed live.
+                        sonifier.push(frame.t_s - t_first + result.latency_ms / 1e3, result.objects)
+                    n_with_objects += bool(result.objects)
+                    n_analysed += 1
+                if video_out is not None:  # (a skipped frame shows the last result: the gate takes the first)
                     video_out.write(annotate(frame, result, gt=frame.gt))
-                if sonifier is not None:
-                    # The cue starts when the frame would have been processed live.
-                    sonifier.push(frame.t_s - t_first + result.latency_ms / 1e3, result.objects)
-                n_with_objects += bool(result.objects)
                 n_done += 1
                 if progress is not None:
                     progress(n_done, n_total)
@@ -118,16 +127,19 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
         duration_s = 0.0
         if t_first is not None:
             duration_s = (t_last - t_first) + 1.0 / clip.fps
-        if sonifier is not None and n_done:
+        if sonifier is not None and n_analysed:
             sonifier.write_wav(out_dir / "sound.wav", duration_s)
         summary = {
             "clip": str(clip_path),
-            "frames": n_done,
+            "frames": n_analysed,
             "frames_in_clip": len(clip),
+            "frames_read": n_done,
+            "skipped": gate.skipped,  # thinned to the analysis rate (MotionParams.analysis_fps)
+            "analysis_fps": round(n_analysed / duration_s, 2) if duration_s > 0 else None,
             "dropped": 0,
             "duration_s": round(duration_s, 3),
             "wall_s": round(wall_s, 3),
-            "fps_processed": round(n_done / wall_s, 2) if wall_s > 0 else None,
+            "fps_processed": round(n_analysed / wall_s, 2) if wall_s > 0 else None,
             "frames_with_objects": n_with_objects,
             "stage_ms": stats.summary(),
             "size": list(clip.rig.image_size),

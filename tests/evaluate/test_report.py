@@ -13,15 +13,15 @@ from casnav.types import FrameGT, FrameResult, GTObject, StereoFrame, TrackedObj
 W, H, FPS, N = 96, 72, 10.0, 12
 
 
-def make_clip(tmp_path):
-    """A clip whose one moving object (a 20x30 px box) comes from 9 m at 2 m/s."""
+def make_clip(tmp_path, z0_m=9.0):
+    """A clip whose one moving object (a 20x30 px box) comes from z0_m (9 m) at 2 m/s."""
     rig = Rig.from_rectified(100.0, 48.0, 36.0, 0.1, W, H)
     path = tmp_path / "walk_clip"
     truth = []
     with ClipWriter(path, FPS, rig, source="test", fsync=False) as w:
         for k in range(N):
             t = k / FPS
-            z = 9.0 - 2.0 * t
+            z = z0_m - 2.0 * t
             box = (30 + k, 20, 50 + k, 50)
             ids = np.zeros((H, W), np.uint16)
             ids[box[1]:box[3], box[0]:box[2]] = 4
@@ -64,6 +64,32 @@ def test_evaluate_clip_with_masks(tmp_path):
     p = s.pixels
     assert p.frames == N and p.n_gt == N and p.fn == 2 and p.fp == 0
     assert p.F == pytest.approx(10 / 12) and p.AO == pytest.approx(10 / 12)
+
+
+def test_a_clip_analysed_at_half_its_rate(tmp_path):
+    """Detections on every other frame (a source thinned to the analysis rate): the scored frames
+    still cover the clip's length, and the delay runs from the frame where the object came within
+    range, though that frame has no detection line."""
+    clip, truth = make_clip(tmp_path, z0_m=10.5)  # within 10 m from frame 3 (t = 0.3 s, 9.9 m)
+    write_detections(tmp_path / "all", truth)
+    lines = (tmp_path / "all" / "detections.jsonl").read_text().splitlines()
+    (tmp_path / "half").mkdir()
+    (tmp_path / "half" / "detections.jsonl").write_text("\n".join(lines[0::2]) + "\n")
+    o = evaluate_clip(clip, tmp_path / "half").objects
+    assert o.frames == N // 2
+    assert o.duration_s == pytest.approx(N / FPS)      # not N / 2 frames at 10 fps
+    assert o.delays_s == (pytest.approx(0.1),)         # entered at 0.3 s (frame 3), found at frame 4
+    full = evaluate_clip(clip, tmp_path / "all").objects
+    assert full.duration_s == pytest.approx(N / FPS) and full.delays_s == (pytest.approx(0.0),)
+
+
+def test_scored_duration():
+    from casnav.evaluate.report import scored_duration_s
+
+    assert scored_duration_s([0.0, 0.1, 0.2], 10.0) == pytest.approx(0.3)
+    assert scored_duration_s([0.0, 0.2, 0.4, 0.8], 10.0) == pytest.approx(1.0)  # a dropped frame
+    assert scored_duration_s([1.5], 10.0) == pytest.approx(0.1)
+    assert scored_duration_s([], 10.0) == 0.0
 
 
 def test_summary_table_and_pooling(tmp_path):

@@ -109,6 +109,8 @@ def test_params_are_checked():
         MotionParams(window_frames=1)
     with pytest.raises(ValueError, match="either_side_max_window_mrad"):
         MotionParams(either_side_max_window_mrad=-1.0)
+    with pytest.raises(ValueError, match="analysis_fps"):
+        MotionParams(analysis_fps=-15.0)
 
 
 def test_either_side_judgement_follows_the_rigs_angular_resolution():

@@ -43,6 +43,31 @@ def test_every_frame_processed_in_order_when_fast_enough(tmp_path):
     assert stats.events == []
 
 
+def test_a_camera_faster_than_the_analysis_rate_is_thinned_not_overloaded(tmp_path):
+    """30 fps into a processor whose configuration analyses 15 (the default) and that needs 45 ms
+    per frame: every other frame is skipped by design (counted apart from drops, outside the
+    overload judgement), so the rest are all processed, in order, with no overload; a recording
+    keeps every frame."""
+    from casnav.config import Config
+    from casnav.pipeline.recorder import Recorder
+
+    class Configured(SleepProcessor):
+        config = Config()
+
+    frames = make_frames(40, fps=30.0)
+    proc = Configured(0.045)
+    rec = Recorder(tmp_path / "rec", 30.0, ListSource(frames).rig, fsync=False)
+    live = LivePipeline(ListSource(frames, fps=30.0), proc, LiveParams(overload_window_frames=6),
+                        recorder=rec, mapper=TagMapper(), audio=RecordingAudio())
+    stats = live.run(seconds=10)
+    assert stats.frames_in == 40 and stats.skipped == 20
+    assert stats.frames_out == 20 and stats.dropped == 0, stats.to_json()
+    assert proc.indices == list(range(0, 40, 2))
+    assert OVERLOAD not in [e for _, e in stats.events]
+    assert stats.to_json()["skipped"] == 20
+    assert stats.recorder["frames_written"] == 40
+
+
 @pytest.mark.parametrize("pipelined", [True, False])
 def test_pipelined_stages_keep_up_where_their_sum_cannot(pipelined):
     """Depth 30 ms and motion 30 ms per frame, frames every 40 ms: run one after the other (60 ms)
@@ -559,7 +584,8 @@ def test_device_depth_runs_on_the_cameras_disparity_and_needs_it():
         run_live(src, cfg, audio=False, seconds=5)
     src.with_disparity = True
     stats = run_live(src, cfg, audio=False, seconds=10)
-    assert stats.frames_out + stats.dropped == 12 and stats.processing_errors == 0, stats.to_json()
+    assert stats.skipped == 6  # 30 fps thinned to the analysis rate
+    assert stats.frames_out + stats.dropped == 6 and stats.processing_errors == 0, stats.to_json()
     from casnav.pipeline.process import FrameProcessor
 
     proc = FrameProcessor(src.rig, cfg)

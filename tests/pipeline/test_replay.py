@@ -86,3 +86,43 @@ def test_empty_or_missing_clip_is_a_clear_error(tmp_path):
 
     with pytest.raises(CasnavError, match="nope"):
         replay_clip(tmp_path / "nope", tmp_path / "out")
+
+
+def test_a_clip_faster_than_the_analysis_rate_is_thinned(tmp_path):
+    """A 30 fps clip is analysed on every other frame (MotionParams.analysis_fps 15): those frames
+    get the detections a processor fed only them gives (skipped frames leave no trace), the video
+    keeps every frame, and analysis_fps 0 analyses them all."""
+    from dataclasses import replace
+
+    from casnav.config import Config
+    from casnav.io.clip import open_clip
+    from casnav.pipeline.process import FrameProcessor
+
+    fast = write_scenario("crossing", tmp_path / "fast", seed=3, width=320, height=240, fps=30.0, seconds=0.8)
+    out = replay_clip(fast, tmp_path / "out", sound=False)
+    lines = _lines(out)
+    assert [d["frame"] for d in lines] == list(range(0, 24, 2))
+    assert sorted(p.name for p in (out / "masks").iterdir()) == [f"{k:06d}.png" for k in range(0, 24, 2)]
+    cap = cv2.VideoCapture(str(out / "annotated.mp4"))
+    frames = 0
+    while cap.read()[0]:
+        frames += 1
+    assert frames == 24
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["frames"], s["frames_read"], s["skipped"]) == (12, 24, 12)
+    assert s["analysis_fps"] == pytest.approx(15.0)
+
+    clip = open_clip(fast)
+    proc = FrameProcessor(clip.rig)
+    try:
+        alone = [proc.process(clip.frame(k)).to_json() for k in range(0, 24, 2)]
+    finally:
+        proc.close()
+    strip = [{k: v for k, v in d.items() if k != "latency_ms"} for d in lines]
+    assert strip == [{k: v for k, v in d.items() if k != "latency_ms"} for d in alone]
+    assert any(d["objects"] for d in lines[6:])  # (the crossing is found: the comparison is not empty)
+
+    cfg = Config()
+    every = replay_clip(fast, tmp_path / "every", replace(cfg, motion=replace(cfg.motion, analysis_fps=0.0)),
+                        video=False, sound=False, masks=False)
+    assert [d["frame"] for d in _lines(every)] == list(range(24))

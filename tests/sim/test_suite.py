@@ -63,3 +63,18 @@ def test_cli_eval_sim_seeds_scores_every_scenario(tmp_path, capsys):
     assert main(["eval", "--sim-seeds", "7", "--size", "160by120", "--quiet", "--out", str(out)]) != 0
     assert "WIDTHxHEIGHT" in capsys.readouterr().err
     assert main(["eval", "--quiet"]) != 0
+
+
+def test_cli_eval_sim_seeds_at_the_cameras_rate(tmp_path, capsys):
+    """``--fps 30`` renders the suite at 30 fps (its own clip names) and scores the frames the
+    pipeline analyses: every other one, covering the clips' whole length."""
+    out = tmp_path / "ev30"
+    rc = main(["eval", "--sim-seeds", "7", "--size", "160x120", "--seconds", "0.4", "--fps", "30", "--json",
+               "--quiet", "--out", str(out)])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    names = sorted(p.name for p in (out / "clips").iterdir())
+    assert len(names) == 7 and all("_30fps_" in n for n in names)
+    clip = summary["clips"][0]
+    assert clip["objects"]["frames"] == 6  # frames 0, 2, .., 10 of 12
+    assert clip["objects"]["duration_s"] == pytest.approx(0.4)
