@@ -485,6 +485,29 @@ def test_live_results_equal_the_stages_run_frame_by_frame(sim_clip, replayed, te
         assert a == b, f"frame {a[0]} differs"
 
 
+def test_a_30fps_clip_live_and_in_replay_is_thinned_to_the_same_frames(test_config, tmp_path):
+    """The thinning to the analysis rate is part of both paths: a 30 fps clip run live (paced, deep
+    queues: no drops) analyses the frames a replay of it analyses, with the same detections."""
+    from casnav.pipeline.process import FrameProcessor
+    from casnav.pipeline.replay import replay_clip
+    from casnav.sim.render import write_scenario
+    from casnav.sources.spec import open_source
+
+    clip = write_scenario("crossing", tmp_path / "c30", seed=1, width=SIM_W, height=SIM_H, fps=30.0, seconds=1.0)
+    cfg = test_config[1]
+    out = replay_clip(clip, tmp_path / "replay", config=cfg, video=False, sound=False, masks=False)
+    replayed = [json.loads(s) for s in (out / "detections.jsonl").read_text().splitlines()]
+    assert [d["frame"] for d in replayed] == list(range(0, 30, 2))
+    got = []
+    with open_source(f"clip:{clip}", paced=True) as src:
+        proc = FrameProcessor(src.rig, cfg)
+        pipe = LivePipeline(src, proc, cfg.live, on_result=lambda r: got.append(r.to_json()))
+        stats = pipe.run(seconds=30)
+        proc.close()
+    assert (stats.frames_in, stats.skipped, stats.dropped) == (30, 15, 0), stats.to_json()
+    assert _same_detections(got, replayed)
+
+
 class _NearProcessor(SleepProcessor):
     """One approaching object 2 m ahead on every frame: the sound map has a cue to send."""
 
