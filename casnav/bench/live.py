@@ -4,9 +4,11 @@ A clip or simulation is replayed at F frames/s whatever its own rate (looping if
 than S). As in ``casnav run``, a throwaway processor warms up first (numba kernels load or
 compile), so the run measures the steady state. The last stdout line is JSON with ``frames_in``,
 ``frames_out``, ``skipped``, ``dropped``, ``fps_out`` and ``latency_ms`` {p50, p95, max} (capture ->
-sound update). The frames keep their recorded times, so a 15 fps clip paced faster is a stress
-test: every frame is analysed (a clip recorded faster than ``MotionParams.analysis_fps`` is thinned
-to it, its ``skipped`` frames apart from the ``dropped`` ones, whose percentage is of the rest).
+sound update). A simulation is rendered at F fps, so it is thinned to the analysis rate as a
+camera of that rate would be (``MotionParams.analysis_fps``; its ``skipped`` frames are apart from
+the ``dropped`` ones, whose percentage is of the rest); a clip keeps its recorded times, so a 15
+fps clip paced faster is analysed frame by frame. ``--config`` with ``[motion] analysis_fps = 0``
+analyses every frame of either.
 """
 
 from __future__ import annotations

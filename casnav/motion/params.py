@@ -21,8 +21,9 @@ class MotionParams:
     analysis_fps: float = 15.0         # frames/s the pipeline analyses at most: every count of frames here (window,
                                        # evidence, replenishment, the objects' confirmation) was tuned at 15 fps, so a
                                        # faster source is thinned evenly to about this rate (casnav.pipeline.rate; 0 =
-                                       # every frame). 30 fps analysed frame by frame, 320x240 101+102: F1 0.700,
-                                       # nearest hit 0.597, 25.7 false alarms/min, against 0.836 / 0.728 / 6.4 at 15 fps
+                                       # every frame). 30 fps clips, 320x240 101+102, frame by frame: F1 0.700, nearest
+                                       # hit 0.597, 25.7 false alarms/min; thinned to 15 fps: 0.818 / 0.704 / 9.6 (10 / 20 /
+                                       # 25 fps frame by frame: F1 0.772 / 0.792 / 0.723; 25 fps thinned to 12.5: 0.804)
     window_frames: int = 10            # frames in the sliding trajectory window (model fitted first→last)
                                        # (until session 14: 6 for all points; see near_window_frames)
                                        # (e2e sim 101+102: 4 -> recall 0.61→0.43; 8 / 10 -> false alarms 15→34 / 45 per min;

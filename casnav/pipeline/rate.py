@@ -3,9 +3,10 @@
 The motion stage counts time in frames (its window, the evidence of a track, the replenishment of
 corners, the confirmation of an object), and every one of those counts was tuned on 15 fps clips
 (``MotionParams.analysis_fps``). A camera running faster (the OAK-D's 30 fps) would see each
-count cover a shorter time: measured on the sim suite, seeds 101+102 at 320x240, a 30 fps clip
+count cover a shorter time: measured on the sim suite, seeds 101+102 at 320x240, 30 fps clips
 analysed frame by frame gave object F1 0.700, nearest-object hit rate 0.597 and 25.7 false alarms
-per minute, against 0.836 / 0.728 / 6.4 on the same scenes at 15 fps. So the pipeline analyses
+per minute, and thinned to 15 fps 0.818 / 0.704 / 9.6 (the README's "Frame rate" gives the other
+rates and sizes). So the pipeline analyses
 every k-th frame, k = the source rate over the analysis rate, rounded (30 fps: every 2nd; 25 fps:
 every 2nd, 12.5 fps; 20 fps or less: every frame), and the skipped frames cost nothing.
 
