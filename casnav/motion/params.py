@@ -20,10 +20,10 @@ class MotionParams:
     model: str = "stereo6dof"          # "stereo6dof" (R, t from stereo depth) or "homography" (paper)
     analysis_fps: float = 15.0         # frames/s the pipeline analyses at most: every count of frames here (window,
                                        # evidence, replenishment, the objects' confirmation) was tuned at 15 fps, so a
-                                       # faster source is thinned evenly to about this rate (casnav.pipeline.rate; 0 =
-                                       # every frame). 30 fps clips, 320x240 101+102, frame by frame: F1 0.700, nearest
-                                       # hit 0.597, 25.7 false alarms/min; thinned to 15 fps: 0.818 / 0.704 / 9.6 (10 / 20 /
-                                       # 25 fps frame by frame: F1 0.772 / 0.792 / 0.723; 25 fps thinned to 12.5: 0.804)
+                                       # faster source is thinned to this rate (casnav.pipeline.rate; 0 = every frame).
+                                       # 30 fps clips, 320x240 101+102, frame by frame: F1 0.700, nearest hit 0.597, 25.7
+                                       # false alarms/min; thinned to 15 fps: 0.818 / 0.704 / 9.6 (10 / 20 / 25 fps frame by
+                                       # frame: F1 0.772 / 0.792 / 0.723; 20 / 25 fps thinned to 15: 0.830 / 0.814)
     window_frames: int = 10            # frames in the sliding trajectory window (model fitted first→last)
                                        # (until session 14: 6 for all points; see near_window_frames)
                                        # (e2e sim 101+102: 4 -> recall 0.61→0.43; 8 / 10 -> false alarms 15→34 / 45 per min;

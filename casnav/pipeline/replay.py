@@ -9,7 +9,7 @@
 
 Every frame goes through the same ``FrameProcessor`` as ``casnav run``; only the timing differs
 (replay processes the frames as fast as it can, so nothing is dropped). As live, a clip faster
-than the analysis rate (``MotionParams.analysis_fps``) is thinned evenly (``casnav.pipeline.rate``):
+than the analysis rate (``MotionParams.analysis_fps``) is thinned to it (``casnav.pipeline.rate``):
 the skipped frames get no detection line and no mask, and the video shows them with the last
 result, which is what the wearer hears until the next one.
 """

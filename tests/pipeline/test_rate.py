@@ -14,12 +14,19 @@ def taken(fps_source, analysis_fps=15.0, n=60, jitter_s=0.0, seed=0):
     return [k for k in range(n) if gate.take(t[k])], gate
 
 
-@pytest.mark.parametrize("fps, stride", [(30.0, 2), (25.0, 2), (60.0, 4), (45.0, 3), (20.0, 1), (15.0, 1),
-                                         (10.0, 1), (29.97, 2)])
-def test_every_kth_frame_k_the_rounded_ratio(fps, stride):
+@pytest.mark.parametrize("fps, stride", [(30.0, 2), (60.0, 4), (45.0, 3), (15.0, 1), (10.0, 1), (29.97, 2)])
+def test_every_kth_frame_where_the_rates_divide(fps, stride):
     kept, gate = taken(fps)
     assert kept == list(range(0, 60, stride))
     assert gate.offered == 60 and gate.skipped == 60 - len(kept)
+
+
+@pytest.mark.parametrize("fps, pattern", [(25.0, [0, 2, 3, 5, 7, 8, 10]), (20.0, [0, 1, 3, 4, 5, 7, 8, 9, 11])])
+def test_the_analysis_rate_where_they_do_not(fps, pattern):
+    """25 fps: 3 frames of 5, 20 fps: 3 of 4 -- 15 per second, each the nearest to a tick."""
+    kept, _ = taken(fps, n=int(fps * 4))
+    assert kept[:len(pattern)] == pattern
+    assert len(kept) == 60 and set(np.diff(kept)) == {1, 2}
 
 
 def test_camera_jitter_does_not_change_the_pattern():
@@ -27,9 +34,16 @@ def test_camera_jitter_does_not_change_the_pattern():
     assert kept == list(range(0, 60, 2))
 
 
-def test_a_dropped_frame_shifts_the_pattern_instead_of_doubling_the_gap():
+def test_after_a_dropped_frame_the_clock_keeps_its_phase():
     gate = FrameGate(15.0)
-    t = [k / 30.0 for k in (0, 1, 2, 3, 5, 6, 7, 8)]  # frame 4 never arrived
+    t = [k / 30.0 for k in (0, 1, 2, 3, 5, 6, 7, 8, 9, 10)]  # frame 4 (a tick's) never arrived
+    # 5 stands in for it, late; 6 is on the next tick and is taken too; then every other again
+    assert [gate.take(x) for x in t] == [True, False, True, False, True, True, False, True, False, True]
+
+
+def test_a_stalled_camera_resumes_on_its_next_frame():
+    gate = FrameGate(15.0)
+    t = [k / 30.0 for k in range(4)] + [3600.0 + k / 30.0 for k in range(4)]  # an hour without frames
     assert [gate.take(x) for x in t] == [True, False, True, False, True, False, True, False]
 
 
