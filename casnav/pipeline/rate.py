@@ -6,13 +6,13 @@ corners, the confirmation of an object), and every one of those counts was tuned
 count cover a shorter time: measured on the sim suite, seeds 101+102 at 320x240, 30 fps clips
 analysed frame by frame gave object F1 0.700, nearest-object hit rate 0.597 and 25.7 false alarms
 per minute, and thinned to 15 fps 0.818 / 0.704 / 9.6 (the README's "Frame rate" gives the other
-rates and sizes). So the pipeline analyses
-the frame nearest each tick of an ``analysis_fps`` clock and skips the others at no cost: 30 fps,
-every other frame; 60 fps, every 4th; 25 and 20 fps, 15 frames/s at uneven gaps (3 of 5, 3 of 4),
-which measured better than an even 12.5 or 20 (seeds 101+102, 320x240, F1 / nearest hit / false
-alarms per minute / delay: 25 fps 0.814 / 0.732 / 13.9 / 0.52 s against every other frame 0.804 /
-0.698 / 13.9 / 0.64 s; 20 fps 0.830 / 0.736 / 10.7 / 0.53 s against every frame 0.792 / 0.691 /
-15.0 / 0.50 s); 15 fps or slower, every frame.
+rates and sizes). So the pipeline analyses the frame nearest each tick of an ``analysis_fps``
+clock and skips the others at no cost: 30 fps, every other frame; 60 fps, every 4th; 25 and 20
+fps, 15 frames/s at uneven gaps (3 of 5, 3 of 4), which measured better than an even 12.5 or 20
+(seeds 101+102, 320x240, F1 / nearest hit / false alarms per minute / delay: 25 fps 0.814 /
+0.732 / 13.9 / 0.52 s against every other frame 0.804 / 0.698 / 13.9 / 0.64 s; 20 fps 0.830 /
+0.736 / 10.7 / 0.53 s against every frame 0.792 / 0.691 / 15.0 / 0.50 s); 15 fps or slower,
+every frame.
 
 The gate decides from the frames' own timestamps, so it serves clips (exact timestamps) and live
 cameras (jittery ones, dropped frames) alike. The clock starts at the first frame; a frame is
@@ -59,10 +59,9 @@ class FrameGate:
 
     def take(self, t_s: float) -> bool:
         t = float(t_s)
-        self.offered += 1
         if self._t_prev is not None and t < self._t_prev:  # time went back: a new stream
             self.reset()
-            self.offered = 1
+        self.offered += 1
         if self._t_prev is not None:
             self._gaps.append(t - self._t_prev)
         self._t_prev = t
