@@ -59,8 +59,8 @@ class FrameGate:
 
     def take(self, t_s: float) -> bool:
         t = float(t_s)
-        if self._t_prev is not None and t < self._t_prev:  # time went back: a new stream
-            self.reset()
+        if self._t_prev is not None and t <= self._t_prev:  # time went back (or stands): a new stream,
+            self.reset()  # so a source whose clock does not advance gets every frame analysed
         self.offered += 1
         if self._t_prev is not None:
             self._gaps.append(t - self._t_prev)

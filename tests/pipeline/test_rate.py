@@ -56,6 +56,11 @@ def test_zero_means_every_frame_and_a_new_stream_starts_over():
     assert gate.offered == 1
 
 
+def test_a_clock_that_does_not_advance_gets_every_frame_analysed():
+    gate = FrameGate(15.0)
+    assert all(gate.take(5.0) for _ in range(10)) and gate.skipped == 0
+
+
 def test_a_negative_rate_is_refused():
     with pytest.raises(CasnavError, match="analysis_fps"):
         FrameGate(-1.0)
