@@ -23,7 +23,10 @@ class MotionParams:
                                        # faster source is thinned to this rate (casnav.pipeline.rate; 0 = every frame).
                                        # 30 fps clips, 320x240 101+102, frame by frame: F1 0.700, nearest hit 0.597, 25.7
                                        # false alarms/min; thinned to 15 fps: 0.818 / 0.704 / 9.6 (10 / 20 / 25 fps frame by
-                                       # frame: F1 0.772 / 0.792 / 0.723; 20 / 25 fps thinned to 15: 0.830 / 0.814)
+                                       # frame: F1 0.772 / 0.792 / 0.723; 20 / 25 fps thinned to 15: 0.830 / 0.814). Not kept:
+                                       # KLT chained through each skipped frame (twice the LK work), 30 fps 101+102, F1 /
+                                       # nearest hit / false alarms per min: 320x240 0.818 / 0.704 / 9.6 -> 0.820 / 0.735 /
+                                       # 13.9, 640x400 0.886 / 0.834 / 12.9 -> 0.891 / 0.837 / 10.7, delays unchanged
     window_frames: int = 10            # frames in the sliding trajectory window (model fitted first→last)
                                        # (until session 14: 6 for all points; see near_window_frames)
                                        # (e2e sim 101+102: 4 -> recall 0.61→0.43; 8 / 10 -> false alarms 15→34 / 45 per min;
