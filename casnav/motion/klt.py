@@ -7,6 +7,11 @@ flags moving, ``set_moving``). New corners are detected where the image has no t
 (a mask around existing points) and, more densely, around focus points the motion stage names
 (``set_focus``: the points it currently believes move). Each track keeps its positions over the last ``window_frames``
 frames and, once the depth map of a frame is known, the disparity sampled at those positions.
+
+A change of exposure between two frames (a camera's auto-exposure) is measured at the tracks
+(``exposure_gain``) and, when it is large enough, the new frame is scaled back before LK runs
+again on it (``MotionParams.exposure_*``): LK matches raw intensities, and a brighter frame pulls
+every track towards where the intensities agree, a coherent false motion.
 """
 
 from __future__ import annotations
@@ -19,6 +24,36 @@ from casnav.motion import _klt_kernels as KK
 from casnav.motion.params import MotionParams
 
 CORNER_GRADIENT_PX = 3  # Sobel aperture of the Shi–Tomasi score (goodFeaturesToTrack's own)
+
+
+def patch_means(integral: np.ndarray, points_px: np.ndarray, side_px: int) -> np.ndarray:
+    """(N,) float64 mean of the image over the side_px-wide square around each point (N, 2) px,
+    cut to the image; ``integral``: the image's (H+1, W+1) ``cv2.integral``."""
+    h, w = integral.shape[0] - 1, integral.shape[1] - 1
+    c = np.rint(np.asarray(points_px, np.float64).reshape(-1, 2)).astype(np.int64)
+    r0 = side_px // 2
+    x0 = np.clip(c[:, 0] - r0, 0, w)
+    x1 = np.clip(c[:, 0] - r0 + side_px, 0, w)
+    y0 = np.clip(c[:, 1] - r0, 0, h)
+    y1 = np.clip(c[:, 1] - r0 + side_px, 0, h)
+    area = np.maximum((x1 - x0) * (y1 - y0), 1)
+    s = integral[y1, x1] - integral[y0, x1] - integral[y1, x0] + integral[y0, x0]
+    return s.astype(np.float64) / area
+
+
+def exposure_gain(prev_integral: np.ndarray, integral: np.ndarray, prev_px: np.ndarray, px: np.ndarray,
+                  params: MotionParams) -> float | None:
+    """The factor that takes this frame's brightness back to the previous one's: the median over
+    the tracks of the ratio of their patch means (``patch_means``, ``exposure_patch_px`` wide),
+    previous frame at prev_px (N, 2) against this one at px (N, 2), over the patches not too dark
+    or bright in either; None with fewer than ``exposure_min_points`` of them."""
+    p = params
+    a = patch_means(prev_integral, prev_px, p.exposure_patch_px)
+    b = patch_means(integral, px, p.exposure_patch_px)
+    ok = (a > p.exposure_dark_dn) & (b > p.exposure_dark_dn) & (a < p.exposure_bright_dn) & (b < p.exposure_bright_dn)
+    if int(ok.sum()) < p.exposure_min_points:
+        return None
+    return float(np.median(a[ok] / b[ok]))
 
 
 def _shifted(a: np.ndarray, axis: int, last) -> np.ndarray:
@@ -152,6 +187,8 @@ class KLTTracker:
         self._moving_ids = np.zeros(0, np.int64)  # tracks checked with fb_moving_max_error_px (set_moving)
         self.relaxed_ids = np.zeros(0, np.int64)  # tracks of the last frame kept only by that limit
         self._score: np.ndarray | None = None  # (H, W) float32 Shi–Tomasi score buffer
+        self._prev_integral: np.ndarray | None = None  # cv2.integral of the previous image (exposure_gain)
+        self.exposure_gain: float | None = None  # the last frame's measured gain (previous / this), None = unknown
 
     def _lk(self, a: np.ndarray, b: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = self.p
@@ -172,15 +209,24 @@ class KLTTracker:
         h, w = gray.shape
         p = self.p
         self.relaxed_ids = np.zeros(0, np.int64)
+        integral = cv2.integral(gray) if p.exposure_compensation else None
+        self.exposure_gain = None
         if self._prev is not None and len(win):
             p0 = np.ascontiguousarray(win.current_px.reshape(-1, 1, 2))
             p1, ok = self._lk(self._prev, gray, p0)
+            lk_gray = gray  # what LK compares with the previous image: this one, its exposure matched
+            if integral is not None and self._prev_integral is not None:
+                g = exposure_gain(self._prev_integral, integral, p0.reshape(-1, 2)[ok], p1.reshape(-1, 2)[ok], p)
+                self.exposure_gain = g
+                if g is not None and abs(g - 1.0) > p.exposure_min_change:
+                    lk_gray = np.clip(np.rint(gray * np.float32(g)), 0, 255).astype(np.uint8)
+                    p1, ok = self._lk(self._prev, lk_gray, p0)
             q = p1.reshape(-1, 2)
             b = p.border_px
             ok &= (q[:, 0] >= b) & (q[:, 1] >= b) & (q[:, 0] < w - 1 - b) & (q[:, 1] < h - 1 - b)
             relaxed = np.zeros(len(win), bool)
             if ok.any():  # forward-backward check of the tracks still alive (LK tracks each point alone)
-                p0r, st2 = self._lk(gray, self._prev, np.ascontiguousarray(p1[ok]))
+                p0r, st2 = self._lk(lk_gray, self._prev, np.ascontiguousarray(p1[ok]))
                 fb = np.linalg.norm((p0r - p0[ok]).reshape(-1, 2), axis=1)
                 limit = np.where(np.isin(win.ids[ok], self._moving_ids), p.fb_moving_max_error_px, p.fb_max_error_px)
                 relaxed[ok] = st2 & (fb >= p.fb_max_error_px) & (fb < limit)
@@ -203,6 +249,7 @@ class KLTTracker:
             win.cov_px2[:, -1] = KK.localisation_covariance(g, p.sigma_track_px, p.max_anisotropy)
         self.prev_gray = self._prev
         self._prev = gray.copy()
+        self._prev_integral = integral
         self._frames += 1
 
     def set_moving(self, track_ids: np.ndarray) -> None:

@@ -122,6 +122,21 @@ class MotionParams:
     # touched no mover's track, but e2e F1 take / drop: 640x400 0.863 -> 0.873 / 0.866 (101+102), 0.920 -> 0.911,
     # 0.817 -> 0.818; 320x240 0.782 -> 0.775 / 0.772, 0.834 -> 0.836 / 0.828, 0.776 -> 0.757; and against the
     # sim's ground truth the taken match was the better one in 62-81 % of cases only: not kept)
+    # Exposure: a camera's auto-exposure changes the brightness of a whole frame, and LK (which
+    # matches raw intensities) then pulls each track towards where the intensities agree. Sim
+    # clips with the gain swinging +-10 % over 2 s (SimParams.exposure_wave_amp), seeds 101-104,
+    # 320x240, static walk and stand plus crossing and walker ahead: 5 false-alarm events on the
+    # static stands and F1 0.824, 14.1 false alarms/min; with the compensation below, none, 0.861,
+    # 7.5 (without the swing 0.873, 4.7 either way; the same detections as without the compensation
+    # on the sim suite, 320x240 101+102 and 105+106, 640x400 101+102). ~85 us per frame at 320x240.
+    exposure_compensation: bool = True  # the current frame is scaled by the measured gain before LK, when it changed
+    exposure_patch_px: int = 25        # the gain is the median ratio of the means of patches this wide around the tracks,
+                                       # previous frame against this one (where LK put them first; 7 px patches took a
+                                       # third of the change for LK's own pull: the gain came out 0.3-0.6 % short)
+    exposure_min_change: float = 0.005  # a gain off 1 by less than this is left alone (estimates err by ~0.1 %)
+    exposure_min_points: int = 20      # fewer usable patches: no estimate
+    exposure_dark_dn: float = 10.0     # patches whose mean is at or below this in either frame are not used (noise floor)
+    exposure_bright_dn: float = 245.0  # ... or at or above this (saturation clips the gain)
     border_px: float = 3.0             # tracks closer than this to the image edge are dropped
                                        # (5, the LK window's half side + 1, against the static-walk false alarms at the
                                        # image edges: F1 0.841 -> 0.834 on 320x240 105+106, a new static-walk event at 640x400 s104)
@@ -322,6 +337,9 @@ class MotionParams:
     def __post_init__(self) -> None:
         if self.model not in MODELS:
             raise ValueError(f"MotionParams.model must be one of {MODELS}, got {self.model!r}")
+        if not 0.0 <= self.exposure_dark_dn < self.exposure_bright_dn <= 255.0:
+            raise ValueError("MotionParams needs 0 <= exposure_dark_dn < exposure_bright_dn <= 255, got "
+                             f"{self.exposure_dark_dn} and {self.exposure_bright_dn}")
         if not self.analysis_fps >= 0.0:
             raise ValueError(f"MotionParams.analysis_fps must be >= 0 (0 = every frame), got {self.analysis_fps}")
         if self.window_frames < 2:
@@ -351,7 +369,8 @@ class MotionParams:
             ("lk_levels", 0, False), ("lk_max_iterations", 1, False), ("lk_epsilon_px", 0.0, True),
             ("fb_max_error_px", 0.0, True), ("fb_moving_max_error_px", 0.0, True),
             ("fb_moving_min_window_mrad", 0.0, False), ("slide_sigmas", 0.0, False),
-            ("border_px", 0.0, False), ("slip_sigmas", 0.0, False),
+            ("border_px", 0.0, False), ("slip_sigmas", 0.0, False), ("exposure_patch_px", 1, False),
+            ("exposure_min_change", 0.0, False), ("exposure_min_points", 1, False),
             ("slip_match_ratio", 0.0, True), ("slip_min_sep_px", 0.0, False), ("replenish_every_frames", 1, False),
             ("corner_min_distance_px", 0.0, False), ("focus_min_distance_px", 0.0, False),
             ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),

@@ -31,6 +31,9 @@ class SimParams:
     noise_sigma_dn: float = 2.0            # Gaussian read/shot noise per pixel, DN (both cameras)
     right_gain_max: float = 0.04           # right camera gain drawn from 1 ± this (left gain is 1)
     right_offset_max_dn: float = 4.0       # right camera offset drawn from ± this, DN
+    # auto-exposure at work: both cameras' gain swings as 1 + amp·sin(2π t / period) (0 = constant)
+    exposure_wave_amp: float = 0.0
+    exposure_wave_period_s: float = 2.0
 
     # ---------------------------------------------------------------- wearer (head-mounted camera)
     walk_speed_mps: tuple = (1.1, 1.35)    # forward walking speed range, m/s

@@ -103,6 +103,9 @@ class SimClip:
     ``pose(i)`` (left camera, world->camera via ``Pose.R_cw``/``t_cw``) and ``render(i)``."""
 
     def __init__(self, scenario: Scenario, width: int, height: int, fps: float, params: SimParams = SimParams()):
+        if params.exposure_wave_amp and not (params.exposure_wave_period_s > 0 and abs(params.exposure_wave_amp) < 1):
+            raise CasnavError(f"sim: the exposure wave needs a period > 0 s and an amplitude below 1, got "
+                              f"{params.exposure_wave_period_s} s and {params.exposure_wave_amp}")
         self.scenario = scenario
         self.params = params
         self.fps = float(fps)
@@ -132,6 +135,13 @@ class SimClip:
             m.add_parts(b, self.t_s(i))
         return Primitives.concat([self.scenario.static, b.build()]) if len(b) else self.scenario.static
 
+    def exposure_gain(self, t_s: float) -> float:
+        """Both cameras' gain at time t_s (``SimParams.exposure_wave_*``; 1 = constant exposure)."""
+        p = self.params
+        if p.exposure_wave_amp == 0:
+            return 1.0
+        return 1.0 + p.exposure_wave_amp * math.sin(2.0 * math.pi * t_s / p.exposure_wave_period_s)
+
     def _expose(self, radiance: np.ndarray, gain: float, offset_dn: float, rng: np.random.Generator) -> np.ndarray:
         p = self.params
         dn = radiance * np.float32(p.exposure_dn)
@@ -154,8 +164,9 @@ class SimClip:
         left = render_view(prims, pose.R_wc, pose.centre_m, self.rig, s.sun_dir, self.params)
         right = render_view(prims, pose.R_wc, right_centre, self.rig, s.sun_dir, self.params)
         rng = np.random.default_rng([s.seed, SCENARIOS.index(s.name), i, NOISE_STREAM])
-        left_u8 = self._expose(left.radiance, 1.0, 0.0, rng)
-        right_u8 = self._expose(right.radiance, s.right_gain, s.right_offset_dn, rng)
+        g = self.exposure_gain(t)
+        left_u8 = self._expose(left.radiance, g, 0.0, rng)
+        right_u8 = self._expose(right.radiance, g * s.right_gain, s.right_offset_dn, rng)
         disparity = self.rig.disparity_from_depth(np.where(np.isfinite(left.depth_m), left.depth_m, np.nan))
         gt = FrameGT(disparity_px=disparity, moving_ids=left.ids.copy(),
                      objects=gt_objects(s, t, pose, left.depth_m, left.ids))

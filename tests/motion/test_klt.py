@@ -173,3 +173,56 @@ def test_tracks_flagged_moving_get_the_relaxed_forward_backward_limit(rng):
     kt.track(a, 2 / 15)
     assert len(kt.window.ids) == 0 or not np.isin(kt.window.ids, ids).any()
     assert len(kt.relaxed_ids) == 0
+
+
+def test_patch_means_match_a_slow_reference(rng):
+    import cv2
+
+    from casnav.motion.klt import patch_means
+
+    img = rng.integers(0, 256, (H, W)).astype(np.uint8)
+    pts = np.vstack([rng.uniform(0, [W - 1, H - 1], (40, 2)), [[0, 0], [W - 1, H - 1], [3.4, H - 2.6]]])
+    got = patch_means(cv2.integral(img), pts, 25)
+    for (x, y), m in zip(pts, got):
+        cx, cy = int(np.rint(x)), int(np.rint(y))
+        ref = img[max(cy - 12, 0):min(cy + 13, H), max(cx - 12, 0):min(cx + 13, W)].mean()  # cut to the image
+        assert m == pytest.approx(ref, rel=1e-12)
+
+
+def _uint8(a):
+    return np.clip(np.rint(a), 0, 255).astype(np.uint8)
+
+
+def test_an_exposure_change_is_measured_and_taken_out_before_lk(rng):
+    """A frame 6 % brighter than the last: LK on raw intensities pulls the tracks off the true
+    shift; measured at the tracks and scaled back first, the shift is found as without it."""
+    tex = texture(rng) * 0.5 + 60  # mid-range: 6 % brighter clips nothing
+    a, b = _uint8(shifted(tex, -50, -50)), _uint8(shifted(tex, -49.2, -50.4) * 1.06)
+    err = {}
+    for on in (True, False):
+        kt = KLTTracker(MotionParams(max_tracks=200, window_frames=4, exposure_compensation=on))
+        kt.track(a, 0.0)
+        kt.track(b, 1 / 15)
+        win = kt.window
+        both = win.span_frames() == 2
+        assert both.sum() > 100
+        err[on] = float(np.median(np.linalg.norm(win.xy[both, -1] - win.xy[both, -2] - [0.8, -0.4], axis=1)))
+        if on:
+            assert kt.exposure_gain == pytest.approx(1 / 1.06, abs=0.003)
+        else:
+            assert kt.exposure_gain is None
+    assert err[True] < 0.05 and err[True] < 0.3 * err[False], err  # (median px: ~0.03 against ~0.19)
+
+
+def test_no_exposure_estimate_without_usable_patches(rng):
+    from casnav.motion.klt import exposure_gain
+
+    import cv2
+
+    sat = np.full((H, W), 255, np.uint8)  # saturated: a gain cannot be read off it
+    pts = rng.uniform(20, [W - 20, H - 20], (50, 2))
+    i = cv2.integral(sat)
+    assert exposure_gain(i, i, pts, pts, MotionParams()) is None
+    mid = cv2.integral(np.full((H, W), 100, np.uint8))
+    assert exposure_gain(mid, cv2.integral(np.full((H, W), 125, np.uint8)), pts, pts, MotionParams()) == 0.8
+    assert exposure_gain(mid, mid, pts[:5], pts[:5], MotionParams()) is None  # too few tracks

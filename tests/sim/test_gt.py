@@ -149,3 +149,25 @@ def test_gt_disparity_is_nan_only_on_sky(frames):
     assert np.isnan(d[0]).mean() > np.isnan(d[-1]).mean()
     f_b = clip.rig.f_px * clip.rig.baseline_m
     np.testing.assert_allclose(d[np.isfinite(d)], f_b / sf.left.depth_m[np.isfinite(d)], rtol=1e-5)
+
+
+def test_the_exposure_wave_scales_both_cameras_and_nothing_else():
+    """Auto-exposure at work (SimParams.exposure_wave_*): the same scene, noise and ground truth,
+    both images scaled by 1 + amp sin(2 pi t / period); amplitude 0 is the constant exposure."""
+    from casnav.errors import CasnavError
+
+    flat = render_scenario("static_stand", 3, 160, 120, 15.0, 0.6, SimParams(noise_sigma_dn=0.0))
+    wave = render_scenario("static_stand", 3, 160, 120, 15.0, 0.6,
+                           SimParams(noise_sigma_dn=0.0, exposure_wave_amp=0.1, exposure_wave_period_s=2.0))
+    same = render_scenario("static_stand", 3, 160, 120, 15.0, 0.6, SimParams(noise_sigma_dn=0.0, exposure_wave_amp=0.0))
+    for i in (0, 4, 8):
+        f, w = flat.render(i).frame, wave.render(i).frame
+        g = 1 + 0.1 * np.sin(2 * np.pi * f.t_s / 2.0)
+        assert wave.exposure_gain(f.t_s) == pytest.approx(g)
+        for a, b in ((f.left, w.left), (f.right, w.right)):
+            ok = (a > 20) & (a < 200)  # away from clipping, where rounding is all that differs
+            np.testing.assert_allclose(b[ok].astype(float), a[ok] * g, atol=1.5)  # two roundings; the right offset
+        np.testing.assert_array_equal(f.gt.disparity_px, w.gt.disparity_px)
+        assert np.array_equal(same.render(i).frame.left, f.left)
+    with pytest.raises(CasnavError, match="exposure wave"):
+        render_scenario("static_stand", 3, 160, 120, 15.0, 0.6, SimParams(exposure_wave_amp=0.1, exposure_wave_period_s=0))
