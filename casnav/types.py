@@ -160,6 +160,8 @@ class FrameResult:
     mask: (H, W) uint16 object ids (0 = background), or None.
     latency_ms: capture timestamp -> result, wall clock (live) or processing time (replay).
     stage_ms: per-stage wall time, e.g. {"depth": 4.1, "motion": 2.0, "objects": 0.3}.
+    view_blocked: True while the camera sees nothing (``casnav.motion.view``).
+    status: a status event raised at this frame ("view_blocked", "view_clear") or None.
     """
 
     index: int
@@ -171,6 +173,8 @@ class FrameResult:
     mask: np.ndarray | None = None
     depth: DepthMap | None = None
     motion: MotionEstimate | None = None
+    view_blocked: bool = False
+    status: str | None = None
 
     def to_json(self) -> dict:
         """The ``detections.jsonl`` line of this frame (clip spec v1)."""

@@ -42,6 +42,9 @@ def print_summary(out: Path) -> None:
     if s.get("skipped"):
         print(f"  {s['skipped']} of {s['frames_read']} frames skipped: the clip is faster than the analysis rate "
               f"(analysed at {s['analysis_fps']} fps; [motion] analysis_fps)")
+    for t_s, event in s.get("view_events", []):
+        print(f"  {t_s:7.2f} s: {event.replace('_', ' ')}"
+              + (" (the camera sees nothing: covered lens, darkness, glare?)" if event == "view_blocked" else ""))
     for stage, v in s["stage_ms"].items():
         print(f"  {stage:>8}: median {v['median']:7.2f} ms   p95 {v['p95']:7.2f} ms")
     print(f"outputs in {out}/: " + ", ".join(sorted(p.name for p in out.iterdir())))

@@ -24,7 +24,7 @@ def register(sub) -> None:
     p.add_argument("--list-audio-devices", action="store_true", help="list audio output devices and exit")
     p.add_argument("--seconds", type=float, help="stop after S seconds (default: until the end or Ctrl-C)")
     p.add_argument("--faults", metavar="SPEC", help="inject faults for a demo, e.g. 'disconnect@30:2,stall@80:1.5,"
-                   "corrupt@50' (frame position @ seconds)")
+                   "corrupt@50' (frame position @ seconds), 'cover@40:30' (a hand over the lenses for 30 frames)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on the last stdout line")
     p.add_argument("-v", "--verbose", action="store_true", help="log more (reconnects, device details)")
     p.set_defaults(func=run)

@@ -15,7 +15,7 @@ whose checksum does not match. ``<body>`` is comma-separated, first field the me
     An all-zero frame means "clear". The host re-sends the current frame at least every
     ``heartbeat_s``; a device that receives nothing for ``device_timeout_ms`` turns every motor off.
 
-``S,<seq>,<event>``  -- status: camera_lost, camera_back, overload, recovered.
+``S,<seq>,<event>``  -- status: camera_lost, camera_back, overload, recovered, view_blocked, view_clear.
 
 Examples: ``$H,17,125,1,0,0,230,90,0,0,0,0*5D`` (an urgent cue slightly left of centre, pulsing
 every 125 ms, on an 8-motor belt); ``$S,18,camera_lost*18``.

@@ -55,7 +55,7 @@ class HapticsOutput:
             self._wake.set()
 
     def status(self, event) -> None:
-        """Send a status message (camera_lost, camera_back, overload, recovered). Never blocks."""
+        """Send a status message (``casnav.sound.status.StatusEvent``: camera_lost, view_blocked, ...). Never blocks."""
         if self.enabled:
             self._status_q.append(status_event(event).value)
             self._wake.set()

@@ -137,6 +137,17 @@ class MotionParams:
     exposure_min_points: int = 20      # fewer usable patches: no estimate
     exposure_dark_dn: float = 10.0     # patches whose mean is at or below this in either frame are not used (noise floor)
     exposure_bright_dn: float = 245.0  # ... or at or above this (saturation clips the gain)
+    # Whether the camera can see (casnav.motion.view): a covered lens, darkness, glare or a blank
+    # wall still gives frames, but no track survives to be judged, and silence would then read as
+    # "clear". Points judged against the background model per frame, sim suite 320x240 seeds
+    # 101-104 and 201-202 from the third frame on: at least 128 (p5 138-260 per clip); with the
+    # lens covered (uniform dark, grey or white with the sensor's noise): 0; behind a Gaussian
+    # blur of 12 px (a fogged lens): 31-45.
+    view_min_points: int = 40          # a frame with fewer points judged than this is one where the camera sees nothing
+    view_blocked_after_s: float = 0.5  # such frames for this long -> the "view_blocked" status
+    view_clear_after_s: float = 0.2    # seeing frames for this long after it -> "view_clear" (about when the first
+                                       # object can be confirmed again, 4 frames after the lens is free)
+    view_reminder_s: float = 5.0       # while blocked, "view_blocked" again every this many s (0 = once)
     border_px: float = 3.0             # tracks closer than this to the image edge are dropped
                                        # (5, the LK window's half side + 1, against the static-walk false alarms at the
                                        # image edges: F1 0.841 -> 0.834 on 320x240 105+106, a new static-walk event at 640x400 s104)
@@ -371,6 +382,8 @@ class MotionParams:
             ("fb_moving_min_window_mrad", 0.0, False), ("slide_sigmas", 0.0, False),
             ("border_px", 0.0, False), ("slip_sigmas", 0.0, False), ("exposure_patch_px", 1, False),
             ("exposure_min_change", 0.0, False), ("exposure_min_points", 1, False),
+            ("view_min_points", 1, False), ("view_blocked_after_s", 0.0, False), ("view_clear_after_s", 0.0, False),
+            ("view_reminder_s", 0.0, False),
             ("slip_match_ratio", 0.0, True), ("slip_min_sep_px", 0.0, False), ("replenish_every_frames", 1, False),
             ("corner_min_distance_px", 0.0, False), ("focus_min_distance_px", 0.0, False),
             ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),

@@ -12,8 +12,8 @@ Every queue is a bounded :class:`LatestQueue` that keeps the newest item and cou
 processing is slower than the camera, frames are dropped (and counted) instead of piling up, and
 latency stays bounded. Latency is measured per frame from the capture instant (the camera's
 monotonic timestamp, or the arrival time for clips and simulations) to the detection and to the
-sound parameter update. Status events (camera lost/back, overload/recovered) go to the audio
-output as status sounds and to the log. Nothing here prints; messages go to ``logging``.
+sound parameter update. Status events (camera lost/back, overload/recovered, and from the
+processor view blocked/clear) go to the audio output as status sounds and to the log. Nothing here prints; messages go to ``logging``.
 """
 
 from __future__ import annotations
@@ -382,6 +382,8 @@ class LivePipeline:
                 result = replace(result, latency_ms=lat_ms)
                 self.stats.frames_out += 1
                 self._check_overload()
+                if result.status is not None:  # the camera sees nothing, or again (casnav.motion.view)
+                    self._event(result.status)
                 if self.on_result is not None:
                     self.on_result(result)
                 for name, q in self._out_qs.items():

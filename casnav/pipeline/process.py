@@ -35,7 +35,8 @@ def _default_config():
 
 
 class FrameProcessor:
-    """Runs depth ‖ KLT → motion → objects on one frame at a time.
+    """Runs depth ‖ KLT → motion → objects on one frame at a time, and says when the camera
+    sees nothing (``casnav.motion.view``: ``FrameResult.status``).
 
     rig: rectified geometry of the frames.  config: a ``casnav.config.Config`` (defaults if None).
     seed: seeds every random choice (MLESAC samples, box RANSAC) so runs are reproducible.
@@ -44,6 +45,7 @@ class FrameProcessor:
 
     def __init__(self, rig: Rig, config=None, seed: int = 0):
         from casnav.motion.tracker import MotionTracker
+        from casnav.motion.view import ViewMonitor
         from casnav.objects.stage import ObjectTracker
         from casnav.stereo.depth import DepthEstimator
 
@@ -52,6 +54,7 @@ class FrameProcessor:
         self.depth = DepthEstimator(rig, self.config.depth)
         self.motion = MotionTracker(rig, self.config.motion, seed=seed)
         self.objects = ObjectTracker(rig, self.config.objects, seed=seed)
+        self.view = ViewMonitor(self.config.motion)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="casnav-depth")
         self.frames_processed = 0
 
@@ -101,6 +104,7 @@ class FrameProcessor:
         motion = self.motion.classify(depth)
         t_objects = time.perf_counter()
         objects = self.objects.update(motion, depth, frame.t_s)
+        status = self.view.update(motion, frame.t_s)
         t_end = time.perf_counter()
         self.frames_processed += 1
         stage_ms = {
@@ -119,6 +123,8 @@ class FrameProcessor:
             mask=objects.mask,
             depth=depth,
             motion=motion,
+            view_blocked=self.view.blocked,
+            status=status,
         )
 
     def _timed_depth(self, frame: StereoFrame):
@@ -130,6 +136,7 @@ class FrameProcessor:
         """Forget all tracks and objects (e.g. after the camera was lost)."""
         self.motion.reset()
         self.objects.reset()
+        self.view.reset()
 
     def close(self) -> None:
         self._pool.shutdown(wait=True)

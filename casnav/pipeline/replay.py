@@ -5,7 +5,7 @@
   masks/NNNNNN.png   uint16 object ids per pixel (clip spec v1)
   annotated.mp4      boxes, ids, depth, TTC, tracked points, GT boxes, disparity inset
   sound.wav          what the wearer would have heard (2-channel int16, left = left ear)
-  summary.json       frames, fps, per-stage milliseconds, drops
+  summary.json       frames, fps, per-stage milliseconds, drops, when the camera saw nothing
 
 Every frame goes through the same ``FrameProcessor`` as ``casnav run``; only the timing differs
 (replay processes the frames as fast as it can, so nothing is dropped). As live, a clip faster
@@ -90,6 +90,9 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
     n_done = 0  # frames read (analysed or skipped)
     n_analysed = 0
     n_with_objects = 0
+    view_events: list[list] = []  # [t_s, "view_blocked" | "view_clear"] (casnav.motion.view)
+    blocked_s = 0.0  # time the view was blocked, s
+    blocked_since = None
     result = None
     wall0 = time.perf_counter()
     det_path = out_dir / "detections.jsonl"
@@ -112,6 +115,15 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
                     if sonifier is not None:
                         # The cue starts when the frame would have been processed live.
                         sonifier.push(frame.t_s - t_first + result.latency_ms / 1e3, result.objects)
+                    if result.status is not None:
+                        view_events.append([round(frame.t_s - t_first, 3), result.status])
+                        if sonifier is not None:
+                            sonifier.status(frame.t_s - t_first + result.latency_ms / 1e3, result.status)
+                    if result.view_blocked and blocked_since is None:
+                        blocked_since = frame.t_s
+                    elif not result.view_blocked and blocked_since is not None:
+                        blocked_s += frame.t_s - blocked_since
+                        blocked_since = None
                     n_with_objects += bool(result.objects)
                     n_analysed += 1
                 if video_out is not None:  # (a skipped frame shows the last result: the gate takes the first)
@@ -127,6 +139,8 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
         duration_s = 0.0
         if t_first is not None:
             duration_s = (t_last - t_first) + 1.0 / clip.fps
+        if blocked_since is not None:  # blocked to the end
+            blocked_s += t_last - blocked_since + 1.0 / clip.fps
         if sonifier is not None and n_analysed:
             sonifier.write_wav(out_dir / "sound.wav", duration_s)
         summary = {
@@ -141,6 +155,8 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
             "wall_s": round(wall_s, 3),
             "fps_processed": round(n_analysed / wall_s, 2) if wall_s > 0 else None,
             "frames_with_objects": n_with_objects,
+            "view_events": view_events,  # the camera saw nothing / again (casnav.motion.view)
+            "view_blocked_s": round(blocked_s, 3),
             "stage_ms": stats.summary(),
             "size": list(clip.rig.image_size),
         }

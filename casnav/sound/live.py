@@ -173,7 +173,7 @@ class LiveAudio:
         self.sonifier.set_scene(scene)
 
     def status(self, event) -> None:
-        """Play a status sound (camera_lost, camera_back, overload, recovered)."""
+        """Play a status sound (``casnav.sound.status.StatusEvent``: camera_lost, view_blocked, ...)."""
         self.sonifier.status(event)
 
     # ------------------------------------------------------------------ measurements

@@ -4,7 +4,9 @@ contour:
 
 * ``camera_lost``: two falling notes (D5 -> G4);   ``camera_back``: the same two notes rising;
 * ``overload`` (the pipeline cannot keep up): three quick low notes (E4 E4 E4);
-* ``recovered``: two low rising notes (E4 -> A4).
+* ``recovered``: two low rising notes (E4 -> A4);
+* ``view_blocked`` (frames come, but the camera sees nothing: a covered lens, darkness, glare):
+  three falling notes (G4 E4 C4);   ``view_clear``: the same three notes rising.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ class StatusEvent(str, Enum):
     CAMERA_BACK = "camera_back"
     OVERLOAD = "overload"
     RECOVERED = "recovered"
+    VIEW_BLOCKED = "view_blocked"
+    VIEW_CLEAR = "view_clear"
 
 
 # note frequencies (Hz) of each event, in order
@@ -32,6 +36,8 @@ STATUS_NOTES_HZ: dict[StatusEvent, tuple[float, ...]] = {
     StatusEvent.CAMERA_BACK: (392.0, 587.33),
     StatusEvent.OVERLOAD: (329.63, 329.63, 329.63),
     StatusEvent.RECOVERED: (329.63, 440.0),
+    StatusEvent.VIEW_BLOCKED: (392.0, 329.63, 261.63),
+    StatusEvent.VIEW_CLEAR: (261.63, 329.63, 392.0),
 }
 
 EVENTS: tuple[StatusEvent, ...] = tuple(StatusEvent)

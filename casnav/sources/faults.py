@@ -4,7 +4,9 @@ Faults are scheduled by the position of the frame in the stream (0 = first frame
 ``Disconnect(at, duration_s)`` raises :class:`SourceLost` instead of that frame and refuses
 ``reopen()`` for ``duration_s``; ``Stall(at, duration_s)`` delivers that frame ``duration_s`` late;
 ``Corrupt(at, kind)`` replaces that frame by a broken one (``kind`` "shape": left/right differ,
-"size": half-height images, "dtype": float images).
+"size": half-height images, "dtype": float images); ``Cover(at, frames, level_dn)`` covers the
+lenses for ``frames`` frames from that one: both images become a uniform ``level_dn`` with the
+sensor's noise (a hand over the camera; 3 DN is darkness, 250 glare).
 """
 
 from __future__ import annotations
@@ -45,6 +47,26 @@ class Corrupt:
             raise ValueError(f"Corrupt.kind must be one of {CORRUPT_KINDS}, got {self.kind!r}")
 
 
+@dataclass(frozen=True)
+class Cover:
+    at: int
+    frames: int               # frames covered, from ``at`` on
+    level_dn: float = 90.0    # brightness under the cover, DN
+    noise_dn: float = 2.0     # the sensor's noise on it, DN (Gaussian sigma)
+
+    def __post_init__(self):
+        if self.frames < 1 or not 0 <= self.level_dn <= 255 or self.noise_dn < 0:
+            raise ValueError(f"Cover needs frames >= 1, 0 <= level_dn <= 255 and noise_dn >= 0, got {self}")
+
+
+def covered_frame(frame: StereoFrame, cover: Cover, rng: np.random.Generator) -> StereoFrame:
+    """``frame`` with both lenses covered (``Cover``); images keep their shape and dtype."""
+    def blank(img: np.ndarray) -> np.ndarray:
+        return np.clip(np.rint(rng.normal(cover.level_dn, cover.noise_dn, img.shape)), 0, 255).astype(img.dtype)
+
+    return replace(frame, left=blank(frame.left), right=blank(frame.right))
+
+
 def corrupt_frame(frame: StereoFrame, kind: str) -> StereoFrame:
     """A broken copy of ``frame`` (see module docstring for the kinds)."""
     if kind == "shape":
@@ -60,7 +82,7 @@ def corrupt_frame(frame: StereoFrame, kind: str) -> StereoFrame:
 class FaultySource(SourceBase):
     """Wraps ``inner`` and injects ``faults``; counts what it injected in ``injected``."""
 
-    def __init__(self, inner, faults: Sequence[Disconnect | Stall | Corrupt],
+    def __init__(self, inner, faults: Sequence[Disconnect | Stall | Corrupt | Cover],
                  clock=time.monotonic) -> None:
         self.inner = inner
         self.name = f"faulty({inner.name})"
@@ -75,7 +97,9 @@ class FaultySource(SourceBase):
         self._pos = 0
         self._down_until: float | None = None
         self._closed = False
-        self.injected = {"disconnect": 0, "stall": 0, "corrupt": 0, "reopen_refused": 0}
+        self.injected = {"disconnect": 0, "stall": 0, "corrupt": 0, "covered": 0, "reopen_refused": 0}
+        self._covers = [f for f in faults if isinstance(f, Cover)]
+        self._rng = np.random.default_rng(0)  # the covers' noise
 
     def _sleep(self, seconds: float) -> None:
         end = self._clock() + seconds
@@ -109,6 +133,11 @@ class FaultySource(SourceBase):
                 elif isinstance(f, Corrupt):
                     self.injected["corrupt"] += 1
                     frame = corrupt_frame(frame, f.kind)
+            for c in self._covers:
+                if c.at <= pos < c.at + c.frames:
+                    self.injected["covered"] += 1
+                    frame = covered_frame(frame, c, self._rng)
+                    break
             yield frame
 
     def reopen(self) -> None:
@@ -122,12 +151,13 @@ class FaultySource(SourceBase):
         self.inner.close()
 
 
-def parse_faults(spec: str) -> list[Disconnect | Stall | Corrupt]:
+def parse_faults(spec: str) -> list[Disconnect | Stall | Corrupt | Cover]:
     """Faults from a comma-separated string, for demos: ``disconnect@30:2.0`` (at frame position
-    30, for 2 s), ``stall@80:1.5``, ``corrupt@50`` or ``corrupt@50:dtype``."""
+    30, for 2 s), ``stall@80:1.5``, ``corrupt@50`` or ``corrupt@50:dtype``, ``cover@40:30``
+    (frames 40-69 covered) or ``cover@40:30:3`` (in darkness, 3 DN)."""
     from casnav.errors import CasnavError
 
-    usage = "expected e.g. 'disconnect@30:2,stall@80:1.5,corrupt@50:shape'"
+    usage = "expected e.g. 'disconnect@30:2,stall@80:1.5,corrupt@50:shape,cover@40:30'"
     out = []
     for item in filter(None, (s.strip() for s in spec.split(","))):
         try:
@@ -140,6 +170,9 @@ def parse_faults(spec: str) -> list[Disconnect | Stall | Corrupt]:
                 out.append(Stall(int(at), float(arg)))
             elif kind == "corrupt":
                 out.append(Corrupt(int(at), arg or "shape"))
+            elif kind == "cover":
+                n, _, level = arg.partition(":")
+                out.append(Cover(int(at), int(n), float(level)) if level else Cover(int(at), int(n)))
             else:
                 raise ValueError(kind)
         except ValueError:

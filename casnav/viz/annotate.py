@@ -18,6 +18,8 @@ OBJECT_BGR = (0, 200, 255)
 GT_BGR = (255, 255, 255)
 MOVING_POINT_BGR = (0, 0, 255)
 STATIC_POINT_BGR = (0, 255, 0)
+VIEW_BLOCKED_BGR = (0, 140, 255)
+VIEW_BLOCKED_TEXT = "CAMERA SEES NOTHING"
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
@@ -91,6 +93,8 @@ def annotate(frame: StereoFrame, result: FrameResult, gt: FrameGT | None = None,
         img[:ih, img.shape[1] - iw:] = inset
         cv2.rectangle(img, (img.shape[1] - iw, 0), (img.shape[1] - 1, ih - 1), (255, 255, 255), 1)
 
+    if result.view_blocked:  # (casnav.motion.view: the wearer hears "view blocked")
+        _label(img, VIEW_BLOCKED_TEXT, (4, 0), VIEW_BLOCKED_BGR, 2 * font_scale)  # (top left)
     status = f"frame {result.index}  t={result.t_s:.2f}s  {result.latency_ms:.0f} ms"
     _label(img, status, (4, img.shape[0] - 6), (255, 255, 255), font_scale)
     return img

@@ -451,6 +451,31 @@ def test_real_stages_fed_four_times_too_fast_drop_frames_and_keep_latency_bounde
     assert OVERLOAD in [e for _, e in stats.events]
 
 
+def test_a_hand_over_the_camera_is_announced_and_so_is_its_lifting(sim_clip, test_config):
+    """The real stages on a paced clip whose lenses are covered for 1 s (frames 5-14 at 10 fps):
+    the frames keep coming, so the camera is not lost, but the processor says the view is
+    blocked, the live loop sounds it (and nothing else), and says when it is clear again."""
+    from casnav.pipeline.process import FrameProcessor
+    from casnav.sources.faults import Cover
+    from casnav.sources.spec import open_source
+
+    cfg = test_config[1]
+    results = []
+    with open_source(f"clip:{sim_clip}") as inner:
+        src = FaultySource(inner, [Cover(5, 10)])
+        proc = FrameProcessor(src.rig, cfg)
+        audio = RecordingAudio()
+        live = LivePipeline(src, proc, cfg.live, mapper=TagMapper(), audio=audio, on_result=results.append)
+        stats = live.run(seconds=30)
+        proc.close()
+    names = [e for _, e in stats.events if e not in (OVERLOAD, "recovered")]  # (a loaded host may add these)
+    assert names == ["view_blocked", "view_clear"], stats.events
+    assert audio.events == [e for _, e in stats.events]
+    assert stats.frames_out == 25 and stats.dropped == 0 and src.injected["covered"] == 10
+    said = {r.status: r.index for r in results if r.status is not None}
+    assert said["view_blocked"] == 5 + 5 and 15 < said["view_clear"] <= 15 + 3, said
+
+
 def test_live_results_equal_the_stages_run_frame_by_frame(sim_clip, replayed, test_config):
     """Same stages, same results: depth, motion evidence and objects of every frame of a paced live
     run equal those of the FrameProcessor run directly on the clip (the detections alone may be

@@ -26,3 +26,42 @@ def test_auto_exposure_on_a_still_street_raises_no_object():
         proc.close()
     err = [abs(g - t) for g, t in zip(gains, true)]
     assert None not in gains and max(err) < 0.005 and sorted(err)[len(err) // 2] < 0.002
+
+
+def test_a_covered_camera_is_said_to_see_nothing_and_then_to_see_again():
+    """A hand over the lenses for 1.5 s (uniform grey with the sensor's noise, as
+    ``casnav.sources.faults.Cover`` makes it): frames keep coming but nothing can be judged, so
+    the processor says "view_blocked" once the cover has lasted ``view_blocked_after_s`` and
+    "view_clear" soon after it is lifted; nothing is reported meanwhile, and the clip raises
+    no other status (seeing, it judges 128 points or more a frame: MotionParams.view_*)."""
+    import numpy as np
+
+    from casnav.motion.params import MotionParams
+    from casnav.sources.faults import Cover, covered_frame
+
+    p = MotionParams()
+    fps, cover = 15.0, Cover(at=12, frames=22)
+    clip = render_scenario("crossing", 102, 320, 240, fps, 3.4)
+    rng = np.random.default_rng(1)
+    proc = FrameProcessor(clip.rig)
+    events, blocked = [], []
+    try:
+        for i, frame in enumerate(clip.frames()):
+            if cover.at <= i < cover.at + cover.frames:
+                frame = covered_frame(frame, cover, rng)
+            r = proc.process(frame)
+            if r.status is not None:
+                events.append((i, r.status))
+            if r.view_blocked:
+                blocked.append(i)
+                if i < cover.at + cover.frames:
+                    assert not r.objects, f"frame {i}: an object reported while the camera sees nothing"
+    finally:
+        proc.close()
+    assert [e for _, e in events] == ["view_blocked", "view_clear"], events
+    (k_blocked, _), (k_clear, _) = events
+    assert k_blocked == cover.at + int(np.ceil(p.view_blocked_after_s * fps)), events
+    lifted = cover.at + cover.frames
+    # the first uncovered frame has only new tracks; the next ones are judged again
+    assert lifted < k_clear <= lifted + 1 + int(np.ceil(p.view_clear_after_s * fps)), events
+    assert blocked == list(range(k_blocked, k_clear))

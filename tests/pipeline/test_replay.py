@@ -69,6 +69,7 @@ def test_masks_video_sound_and_summary(replayed):
     s = json.loads((replayed / "summary.json").read_text())
     assert s["frames"] == len(lines) and s["dropped"] == 0
     assert {"depth", "klt", "motion", "objects", "total"} <= set(s["stage_ms"])
+    assert s["view_events"] == [] and s["view_blocked_s"] == 0.0  # (the camera saw all along)
 
 
 def test_replay_is_deterministic(clip, replayed, tmp_path):
@@ -126,3 +127,58 @@ def test_a_clip_faster_than_the_analysis_rate_is_thinned(tmp_path):
     every = replay_clip(fast, tmp_path / "every", replace(cfg, motion=replace(cfg.motion, analysis_fps=0.0)),
                         video=False, sound=False, masks=False)
     assert [d["frame"] for d in _lines(every)] == list(range(24))
+
+
+def test_a_clip_with_the_lens_covered_says_so_in_summary_video_and_sound(tmp_path, capsys):
+    """Frames 6-17 of a 15 fps clip covered (0.8 s): the summary has the view_blocked and
+    view_clear events and the time between, the sound track has the status notes there, the
+    video its banner; ``casnav replay`` prints the events."""
+    from dataclasses import replace
+
+    from casnav.commands.replay import print_summary
+    from casnav.io.clip import ClipWriter, open_clip
+    from casnav.sound.params import SoundParams
+    from casnav.sound.status import render_status
+    from casnav.sources.faults import Cover, covered_frame
+
+    src = open_clip(write_scenario("crossing", tmp_path / "clear", seed=3, width=320, height=240, fps=FPS,
+                                   seconds=2.0))
+    cover, rng = Cover(6, 12), np.random.default_rng(0)
+    with ClipWriter(tmp_path / "covered", FPS, src.rig, rectified=True) as w:
+        for f in src:
+            w.write(covered_frame(replace(f, gt=None), cover, rng) if 6 <= f.index < 18 else replace(f, gt=None))
+    out = replay_clip(tmp_path / "covered", tmp_path / "out")
+    s = json.loads((out / "summary.json").read_text())
+    (t_b, e_b), (t_c, e_c) = s["view_events"]
+    assert (e_b, e_c) == ("view_blocked", "view_clear")
+    assert t_b == pytest.approx((6 + 8) / FPS, abs=1e-3) and 18 / FPS < t_c <= 22 / FPS + 1e-3
+    assert s["view_blocked_s"] == pytest.approx(t_c - t_b, abs=2e-3)
+    assert len(_lines(out)) == 30  # every frame still has its detections line
+
+    with wave.open(str(out / "sound.wav")) as w:
+        rate = w.getframerate()
+        pcm = np.frombuffer(w.readframes(w.getnframes()), np.int16).reshape(-1, 2)[:, 0].astype(np.float64)
+    p = SoundParams()
+    for t_e, name in s["view_events"]:
+        tpl = render_status(name, rate, p).astype(np.float64)
+        k = int(t_e * rate)
+        seg = pcm[k: k + len(tpl) + rate // 5]
+        other = "view_clear" if name == "view_blocked" else "view_blocked"
+        tpl2 = render_status(other, rate, p).astype(np.float64)
+        assert np.abs(seg).max() > 0.1 * 32767 * np.abs(tpl).max()
+        assert np.max(np.correlate(seg, tpl, "valid")) > np.max(np.correlate(seg, tpl2, "valid"))  # its own notes
+
+    cap = cv2.VideoCapture(str(out / "annotated.mp4"))
+    tops = []
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            break
+        tops.append(img[:30, :200].astype(np.float64))
+    banner = [k for k, top in enumerate(tops) if (np.abs(top - (0, 140, 255)).sum(axis=2) < 120).sum() > 30]
+    first, last = round(t_b * FPS), round(t_c * FPS)
+    assert banner == list(range(first, last)), (banner, first, last)
+
+    print_summary(out)
+    printed = capsys.readouterr().out
+    assert "view blocked (the camera sees nothing" in printed and "view clear" in printed

@@ -5,7 +5,7 @@ import pytest
 
 from casnav.errors import DeviceError
 from casnav.sources.base import CorruptFrame, SourceLost, check_frame
-from casnav.sources.faults import Corrupt, Disconnect, FaultySource, Stall, corrupt_frame
+from casnav.sources.faults import Corrupt, Cover, Disconnect, FaultySource, Stall, corrupt_frame, parse_faults
 from tests.pipeline.live_fakes import ListSource, make_frames
 
 
@@ -25,7 +25,7 @@ def test_disconnect_refuses_reopen_until_the_device_is_back():
     t[0] = 1.01
     src.reopen()
     assert [f.index for f in src] == [4, 5, 6, 7, 8, 9]  # frame 3 was lost with the unplug
-    assert src.injected == {"disconnect": 1, "stall": 0, "corrupt": 0, "reopen_refused": 1}
+    assert src.injected == {"disconnect": 1, "stall": 0, "corrupt": 0, "covered": 0, "reopen_refused": 1}
 
 
 def test_stall_delays_and_corrupt_breaks_the_frame():
@@ -76,3 +76,29 @@ def test_parse_faults_for_demos():
     for bad in ("unplug@3:1", "stall@x:1", "disconnect@3", "corrupt@4:melted"):
         with pytest.raises(CasnavError, match="bad fault"):
             parse_faults(bad)
+
+
+def test_cover_blanks_both_lenses_for_its_frames_only():
+    frames = make_frames(10)
+    src = FaultySource(ListSource(frames, paced=False), [Cover(3, 4, level_dn=3.0)])
+    got = list(src)
+    assert [f.index for f in got] == list(range(10))
+    for f, orig in zip(got, frames):
+        for img, o in ((f.left, orig.left), (f.right, orig.right)):
+            assert img.shape == o.shape and img.dtype == o.dtype
+            if 3 <= f.index < 7:
+                assert abs(float(img.mean()) - 3.0) < 0.5 and 0.5 < float(img.std()) < 4.0
+            else:
+                np.testing.assert_array_equal(img, o)
+    assert not np.array_equal(got[3].left, got[3].right)  # each lens its own noise
+    assert src.injected["covered"] == 4
+    with pytest.raises(ValueError, match="frames >= 1"):
+        Cover(3, 0)
+
+
+def test_parse_faults_reads_a_cover():
+    assert parse_faults("cover@40:30") == [Cover(40, 30)]
+    assert parse_faults("stall@2:0.5,cover@40:30:3") == [Stall(2, 0.5), Cover(40, 30, 3.0)]
+    from casnav.errors import CasnavError
+    with pytest.raises(CasnavError, match="cover@40"):
+        parse_faults("cover@40")
