@@ -17,6 +17,7 @@ from concurrent.futures import ThreadPoolExecutor
 import cv2
 import numpy as np
 
+from casnav.motion.view import VIEW_BLOCKED
 from casnav.rig import Rig
 from casnav.types import DepthMap, FrameResult, StereoFrame
 
@@ -36,7 +37,9 @@ def _default_config():
 
 class FrameProcessor:
     """Runs depth ‖ KLT → motion → objects on one frame at a time, and says when the camera
-    sees nothing (``casnav.motion.view``: ``FrameResult.status``).
+    sees nothing (``casnav.motion.view``: ``FrameResult.status``); meanwhile it reports no
+    object (what the object tracker holds then was seen before, or on noise), and the objects
+    seen before it are forgotten.
 
     rig: rectified geometry of the frames.  config: a ``casnav.config.Config`` (defaults if None).
     seed: seeds every random choice (MLESAC samples, box RANSAC) so runs are reproducible.
@@ -105,6 +108,12 @@ class FrameProcessor:
         t_objects = time.perf_counter()
         objects = self.objects.update(motion, depth, frame.t_s)
         status = self.view.update(motion, frame.t_s)
+        found, nearest, mask = tuple(objects.objects), objects.nearest, objects.mask
+        if self.view.blocked:  # what it still holds was seen before, or on noise: the status speaks instead
+            found, nearest = (), None
+            mask = None if mask is None else np.zeros_like(mask)
+            if status == VIEW_BLOCKED:
+                self.objects.reset()
         t_end = time.perf_counter()
         self.frames_processed += 1
         stage_ms = {
@@ -116,11 +125,11 @@ class FrameProcessor:
         return FrameResult(
             index=frame.index,
             t_s=frame.t_s,
-            objects=tuple(objects.objects),
-            nearest=objects.nearest,
+            objects=found,
+            nearest=nearest,
             latency_ms=(t_end - t0) * 1e3,
             stage_ms=stage_ms,
-            mask=objects.mask,
+            mask=mask,
             depth=depth,
             motion=motion,
             view_blocked=self.view.blocked,

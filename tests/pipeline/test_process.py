@@ -32,7 +32,7 @@ def test_a_covered_camera_is_said_to_see_nothing_and_then_to_see_again():
     """A hand over the lenses for 1.5 s (uniform grey with the sensor's noise, as
     ``casnav.sources.faults.Cover`` makes it): frames keep coming but nothing can be judged, so
     the processor says "view_blocked" once the cover has lasted ``view_blocked_after_s`` and
-    "view_clear" soon after it is lifted; nothing is reported meanwhile, and the clip raises
+    "view_clear" soon after it is lifted; no object is reported meanwhile, and the clip raises
     no other status (seeing, it judges 128 points or more a frame: MotionParams.view_*)."""
     import numpy as np
 
@@ -54,8 +54,8 @@ def test_a_covered_camera_is_said_to_see_nothing_and_then_to_see_again():
                 events.append((i, r.status))
             if r.view_blocked:
                 blocked.append(i)
-                if i < cover.at + cover.frames:
-                    assert not r.objects, f"frame {i}: an object reported while the camera sees nothing"
+                assert not r.objects and r.nearest is None, f"frame {i}: an object reported while blind"
+                assert r.mask is None or not r.mask.any()
     finally:
         proc.close()
     assert [e for _, e in events] == ["view_blocked", "view_clear"], events
