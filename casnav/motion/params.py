@@ -140,9 +140,10 @@ class MotionParams:
     # Whether the camera can see (casnav.motion.view): a covered lens, darkness, glare or a blank
     # wall still gives frames, but no track survives to be judged, and silence would then read as
     # "clear". Points judged against the background model per frame, sim suite 320x240 seeds
-    # 101-104 and 201-202 from the third frame on: at least 128 (p5 138-260 per clip); with the
-    # lens covered (uniform dark, grey or white with the sensor's noise): 0; behind a Gaussian
-    # blur of 12 px (a fogged lens): 31-45.
+    # 101-104 and 201-202 from the third frame on: at least 128 (p5 138-260 per clip; 640x400,
+    # seeds 101 and 201: at least 281); with the lens covered (uniform dark, grey or white with
+    # the sensor's noise): 0; behind a Gaussian blur of 12 px (a fogged lens): 31-45; at 160x120
+    # 50-98.
     view_min_points: int = 40          # a frame with fewer points judged than this is one where the camera sees nothing
     view_blocked_after_s: float = 0.5  # such frames for this long -> the "view_blocked" status
     view_clear_after_s: float = 0.2    # seeing frames for this long after it -> "view_clear" (about when the first
