@@ -240,6 +240,33 @@ def laplacian_difference_mean_abs(img):
 
 
 @njit(nogil=True, cache=True)
+def laplacian_block_mean_abs(img, block):
+    """(H', W') float64: the mean of |I * M| (M as in ``laplacian_difference_mean_abs``) over
+    each block × block tile of the interior of img (H, W) uint8, tiles from pixel (1, 1) on,
+    H' = (H - 2) // block rows and W' = (W - 2) // block columns of them (a partial tile at the
+    right or bottom is left out). Exact integer sums."""
+    h, w = img.shape
+    by = (h - 2) // block
+    bx = (w - 2) // block
+    sums = np.zeros((by, bx), np.int64)
+    r = np.empty(bx * block, np.int64)  # one row's |response| over the tiles' columns
+    for y in range(1, 1 + by * block):
+        for i in range(bx * block):  # (as laplacian_difference_mean_abs: vectorises)
+            x = i + 1
+            v = (int(img[y - 1, x - 1]) + int(img[y - 1, x + 1]) + int(img[y + 1, x - 1]) + int(img[y + 1, x + 1])
+                 - 2 * (int(img[y - 1, x]) + int(img[y + 1, x]) + int(img[y, x - 1]) + int(img[y, x + 1]))
+                 + 4 * int(img[y, x]))
+            r[i] = abs(v)
+        row = sums[(y - 1) // block]
+        for j in range(bx):
+            acc = 0
+            for i in range(j * block, (j + 1) * block):
+                acc += r[i]
+            row[j] += acc
+    return sums / float(block * block)
+
+
+@njit(nogil=True, cache=True)
 def free_mask(h, w, xi, yi, element, border):
     """(H, W) uint8: 0 within the structuring element ``element`` ((2r+1, 2r+1) uint8, non-zero =
     part of it) around each taken pixel (xi[i], yi[i]) (int, inside the image) and within

@@ -24,6 +24,26 @@ from casnav.motion import _klt_kernels as KK
 from casnav.motion.params import MotionParams
 
 CORNER_GRADIENT_PX = 3  # Sobel aperture of the Shi–Tomasi score (goodFeaturesToTrack's own)
+NOISE_TILE_PX = 16  # tiles of the flat-area noise estimate (flat_noise_sigma), px
+NOISE_TILE_QUANTILE = 0.1  # ... the quantile of the tiles' responses it takes: the flattest tenth
+NOISE_QUANTILE_BIAS = 0.90  # ... that quantile over the mean response of pure Gaussian noise (0.889-0.906
+                            # over 160x120 to 640x400 images at 2, 4 and 8 DN)
+
+
+def flat_noise_sigma(gray: np.ndarray) -> float:
+    """Sensor noise 1-sigma, DN, of a (H, W) uint8 image (at least 18 px each way), from its
+    flattest parts: Immerkær's Laplacian-difference response (which cancels smooth structure)
+    averaged over 16 px tiles, the tenth of the tiles with the least response, unbiased for pure
+    noise. Texture raises the whole image's mean response (Immerkær's own estimate reads 5.6 DN
+    on KITTI brought down to 320 px, 6.9 on Middlebury Aloe), but a street leaves some tiles flat
+    (sky, road, wall): 1.2-1.7 and 2.6 there; on the sim at 2 / 4 / 8 DN it reads 2.1 / 4.1 / 8.1,
+    and 0.2 without noise."""
+    tiles = KK.laplacian_block_mean_abs(np.ascontiguousarray(gray, np.uint8), NOISE_TILE_PX)
+    if tiles.size == 0:
+        raise CasnavError(f"flat_noise_sigma: a {gray.shape[1]}x{gray.shape[0]} image has no "
+                          f"{NOISE_TILE_PX} px tile")
+    q = float(np.quantile(tiles, NOISE_TILE_QUANTILE))
+    return float(np.sqrt(np.pi / 2.0) / 6.0 * q / NOISE_QUANTILE_BIAS)
 
 
 def patch_means(integral: np.ndarray, points_px: np.ndarray, side_px: int) -> np.ndarray:
@@ -188,6 +208,7 @@ class KLTTracker:
         self.relaxed_ids = np.zeros(0, np.int64)  # tracks of the last frame kept only by that limit
         self._score: np.ndarray | None = None  # (H, W) float32 Shi–Tomasi score buffer
         self._prev_integral: np.ndarray | None = None  # cv2.integral of the previous image (exposure_gain)
+        self.noise_sigma_dn: float | None = None  # sensor noise of the last frame, DN (sigma_track_px)
         self.exposure_gain: float | None = None  # the last frame's measured gain (previous / this), None = unknown
 
     def _lk(self, a: np.ndarray, b: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -246,11 +267,21 @@ class KLTTracker:
             self._replenish_focus(gray)
         if len(win):
             g = KK.structure_tensors(gray, np.ascontiguousarray(win.current_px, np.float64), p.lk_window_px // 2)
-            win.cov_px2[:, -1] = KK.localisation_covariance(g, p.sigma_track_px, p.max_anisotropy)
+            win.cov_px2[:, -1] = KK.localisation_covariance(g, self.sigma_track_px(gray), p.max_anisotropy)
         self.prev_gray = self._prev
         self._prev = gray.copy()
         self._prev_integral = integral
         self._frames += 1
+
+    def sigma_track_px(self, gray: np.ndarray) -> float:
+        """This frame's tracker noise, px: ``sigma_track_px``, times the image's noise
+        (``flat_noise_sigma``, kept in ``noise_sigma_dn``) over ``sigma_track_ref_noise_dn``
+        when the image is noisier than that."""
+        p = self.p
+        if p.sigma_track_ref_noise_dn <= 0:
+            return p.sigma_track_px
+        self.noise_sigma_dn = flat_noise_sigma(gray)
+        return p.sigma_track_px * max(1.0, self.noise_sigma_dn / p.sigma_track_ref_noise_dn)
 
     def set_moving(self, track_ids: np.ndarray) -> None:
         """Ids (M,) of the tracks whose next forward–backward check allows

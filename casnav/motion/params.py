@@ -301,6 +301,12 @@ class MotionParams:
                                        # span (from the dense depth at +-r), r the LK half-window: k = 0.25 / 0.5 F1 0.841 /
                                        # 0.860 -> 0.844 / 0.861 and 0.847 / 0.859 on 101+102 / 105+106, the static walk of
                                        # 105 kept its event and at 0.5 gained a second: not kept)
+    sigma_track_ref_noise_dn: float = 2.5  # ... for images whose sensor noise (klt.flat_noise_sigma) is at most this, DN;
+                                       # a noisier one scales it by its noise / this (0 = never). LK fails in the weaker corners
+                                       # of a noisy image: a sim frame shifted by (0.37, -0.21) px under fresh noise of 2 / 4 /
+                                       # 6 / 8 DN was tracked to 0.06 / 0.14 / 0.45 / 0.58 px RMS, and the quarter of its
+                                       # corners weakest against the noise to 0.08 / 0.24 / 0.77 / 0.84 px, most of them through
+                                       # the round trip. The sim's 2 DN reads 2.1; real images at 320 px 0.5-2.6.
     max_anisotropy: float = 100.0      # cap on λ_max/λ_min of a point's structure tensor (its noise grows as sqrt of it)
     homography_sigma_px: float = 0.8   # homography model tolerance (parallax, distortion) added to the tracker noise, px
     confidence: float = 0.95           # probability that at least one minimal sample is all inliers
@@ -384,7 +390,7 @@ class MotionParams:
             ("border_px", 0.0, False), ("slip_sigmas", 0.0, False), ("exposure_patch_px", 1, False),
             ("exposure_min_change", 0.0, False), ("exposure_min_points", 1, False),
             ("view_min_points", 1, False), ("view_blocked_after_s", 0.0, False), ("view_clear_after_s", 0.0, False),
-            ("view_reminder_s", 0.0, False),
+            ("view_reminder_s", 0.0, False), ("sigma_track_ref_noise_dn", 0.0, False),
             ("slip_match_ratio", 0.0, True), ("slip_min_sep_px", 0.0, False), ("replenish_every_frames", 1, False),
             ("corner_min_distance_px", 0.0, False), ("focus_min_distance_px", 0.0, False),
             ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),

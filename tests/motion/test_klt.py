@@ -226,3 +226,44 @@ def test_no_exposure_estimate_without_usable_patches(rng):
     mid = cv2.integral(np.full((H, W), 100, np.uint8))
     assert exposure_gain(mid, cv2.integral(np.full((H, W), 125, np.uint8)), pts, pts, MotionParams()) == 0.8
     assert exposure_gain(mid, mid, pts[:5], pts[:5], MotionParams()) is None  # too few tracks
+
+
+def street_like(rng, sigma_dn: float) -> np.ndarray:
+    """A textured frame whose top third is smooth (a sky, a wall) plus Gaussian noise, uint8."""
+    img = shifted(texture(rng), -50, -50)
+    img[: H // 3] = np.linspace(90.0, 150.0, W, dtype=np.float32)[None, :]
+    return np.clip(np.rint(img + rng.normal(0, sigma_dn, img.shape)), 0, 255).astype(np.uint8)
+
+
+def test_flat_noise_sigma_reads_the_noise_where_immerkaers_reads_the_texture(rng):
+    from casnav.motion.klt import flat_noise_sigma
+    from casnav.motion.tracker import image_noise_sigma
+
+    assert image_noise_sigma(street_like(rng, 0.0)) > 3.0  # the texture alone
+    assert flat_noise_sigma(street_like(rng, 0.0)) < 0.3
+    for sigma_dn in (2.0, 4.0, 8.0):
+        est = [flat_noise_sigma(street_like(rng, sigma_dn)) for _ in range(3)]
+        assert np.allclose(est, sigma_dn, rtol=0.2), (sigma_dn, est)  # (a third flat: the tenth is 30 % of them)
+    with pytest.raises(CasnavError, match="no 16 px tile"):
+        flat_noise_sigma(np.zeros((10, 200), np.uint8))
+
+
+def test_the_tracker_noise_grows_with_the_sensor_noise(rng):
+    """sigma_track_px holds up to sigma_track_ref_noise_dn of sensor noise; a noisier frame
+    scales it, and the localisation covariances stored with it, by its noise over that."""
+    from casnav.motion.klt import flat_noise_sigma
+
+    p = MotionParams(max_tracks=100, window_frames=3)
+    for sigma_dn, scaled in ((2.0, False), (8.0, True)):
+        img = street_like(rng, sigma_dn)
+        kt = KLTTracker(p)
+        kt.track(img, 0.0)
+        sn = flat_noise_sigma(img)
+        assert kt.noise_sigma_dn == sn
+        scale = kt.sigma_track_px(img) / p.sigma_track_px
+        assert scale == (sn / p.sigma_track_ref_noise_dn if scaled else 1.0) and (scale > 2.5) == scaled
+        off = KLTTracker(MotionParams(max_tracks=100, window_frames=3, sigma_track_ref_noise_dn=0.0))
+        off.track(img, 0.0)
+        np.testing.assert_array_equal(kt.window.current_px, off.window.current_px)
+        np.testing.assert_allclose(kt.window.cov_px2[:, -1], scale ** 2 * off.window.cov_px2[:, -1], rtol=1e-12)
+

@@ -90,6 +90,22 @@ def test_laplacian_difference_mean_abs_matches_filter2d():
         assert KK.laplacian_difference_mean_abs(img) == ref
 
 
+def test_laplacian_block_mean_abs_matches_a_tiled_reference():
+    import cv2
+
+    rng = np.random.default_rng(12)
+    mask = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], np.float64)
+    for shape, block in (((7, 12), 2), ((60, 81), 16), ((50, 40), 5), ((17, 17), 16), ((17, 40), 16)):
+        img = rng.integers(0, 256, shape).astype(np.uint8)
+        resp = np.abs(cv2.filter2D(img.astype(np.float64), cv2.CV_64F, mask)[1:-1, 1:-1])
+        by, bx = resp.shape[0] // block, resp.shape[1] // block
+        ref = np.array([[resp[i * block:(i + 1) * block, j * block:(j + 1) * block].mean() for j in range(bx)]
+                        for i in range(by)]).reshape(by, bx)
+        got = KK.laplacian_block_mean_abs(img, block)
+        assert got.shape == (by, bx)
+        np.testing.assert_array_equal(got, ref)
+
+
 def ref_select_corners(score, mask, max_corners, quality, min_distance):
     """Shi–Tomasi selection written out: candidates, strongest first (equal scores: later
     pixel first), greedy spacing against every kept corner."""

@@ -65,3 +65,40 @@ def test_a_covered_camera_is_said_to_see_nothing_and_then_to_see_again():
     # the first uncovered frame has only new tracks; the next ones are judged again
     assert lifted < k_clear <= lifted + 1 + int(np.ceil(p.view_clear_after_s * fps)), events
     assert blocked == list(range(k_blocked, k_clear))
+
+
+def test_a_noisier_camera_gets_a_wider_tracker_noise_instead_of_false_objects():
+    """The crossing of seed 102 with 4 DN of sensor noise instead of the sim's 2 (a dim street
+    at a higher gain): LK errs more in the weaker corners, and with the tracker noise of a clean
+    image they looked like movers (37 true and 10 false reports in 60 frames). Scaled by the
+    measured noise (MotionParams.sigma_track_ref_noise_dn), the clip scores as at 2 DN (44 / 0)."""
+    from dataclasses import replace
+
+    from casnav.config import Config
+    from casnav.motion.klt import flat_noise_sigma
+    from casnav.objects.tracking import box_iou
+
+    clip = render_scenario("crossing", 102, 320, 240, 15.0, 4.0, SimParams(noise_sigma_dn=4.0))
+    frames = list(clip.frames())
+    assert 3.6 < flat_noise_sigma(frames[0].left) < 4.4
+
+    def reports(config):
+        proc = FrameProcessor(clip.rig, config)
+        tp = fp = 0
+        try:
+            for frame in frames:
+                gt = [g for g in frame.gt.objects if g.moving and g.visible_px > 50]
+                for o in proc.process(frame).objects:
+                    if max([box_iou(o.box, g.box) for g in gt] or [0.0]) >= 0.3:
+                        tp += 1
+                    else:
+                        fp += 1
+        finally:
+            proc.close()
+        return tp, fp
+
+    cfg = Config()
+    tp, fp = reports(cfg)
+    assert tp >= 40 and fp == 0, (tp, fp)
+    tp0, fp0 = reports(replace(cfg, motion=replace(cfg.motion, sigma_track_ref_noise_dn=0.0)))
+    assert fp0 >= 5 and tp0 < tp, (tp0, fp0)
