@@ -36,7 +36,7 @@ def flat_noise_sigma(gray: np.ndarray) -> float:
     averaged over 16 px tiles, the tenth of the tiles with the least response, unbiased for pure
     noise. Texture raises the whole image's mean response (Immerkær's own estimate reads 5.6 DN
     on KITTI brought down to 320 px, 6.9 on Middlebury Aloe), but a street leaves some tiles flat
-    (sky, road, wall): 1.2-1.7 and 2.6 there; on the sim at 2 / 4 / 8 DN it reads 2.1 / 4.1 / 8.1,
+    (sky, road, wall): 1.3-1.7 and 2.6 there; on the sim at 2 / 4 / 8 DN it reads 2.1 / 4.1 / 8.1,
     and 0.2 without noise."""
     tiles = KK.laplacian_block_mean_abs(np.ascontiguousarray(gray, np.uint8), NOISE_TILE_PX)
     if tiles.size == 0:
