@@ -17,7 +17,7 @@ from concurrent.futures import ThreadPoolExecutor
 import cv2
 import numpy as np
 
-from casnav.motion.view import VIEW_BLOCKED
+from casnav.motion.view import VIEW_BLOCKED, ViewMonitor
 from casnav.rig import Rig
 from casnav.types import DepthMap, FrameResult, StereoFrame
 
@@ -48,7 +48,6 @@ class FrameProcessor:
 
     def __init__(self, rig: Rig, config=None, seed: int = 0):
         from casnav.motion.tracker import MotionTracker
-        from casnav.motion.view import ViewMonitor
         from casnav.objects.stage import ObjectTracker
         from casnav.stereo.depth import DepthEstimator
 
