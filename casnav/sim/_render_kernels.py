@@ -214,14 +214,17 @@ _BOX_EDGES = np.array([[0, 1], [2, 3], [4, 5], [6, 7], [0, 2], [1, 3], [4, 6], [
 
 
 @njit(nogil=True, cache=True)
-def screen_bounds(M, org, half, f_px, cx, cy, t_min, edges=_BOX_EDGES):
+def screen_bounds(M, org, half, f_px, cx, cy, t_min):
     """Pixel bounds (x0, x1, y0, y1) of each primitive's local bounding box seen from the camera.
 
     M: (N, 3, 3) camera->local rotations (so M[i].T is local->camera); org: (N, 3) camera centre in
     local coordinates; half: (N, 3) half-extents, m. The box is clipped at the near plane
     z = t_min, so the bounds are exact for boxes and conservative for cylinders and ellipsoids
     (which fit in their box). A 1 px margin covers sub-pixel rays; x0 > x1 means not visible.
+    The box's edges are the module constant ``_BOX_EDGES``, which numba freezes into the code (as
+    a default argument it made a new, uncacheable type in every process: 2.5 s of compiling each).
     """
+    edges = _BOX_EDGES
     n = M.shape[0]
     out = np.empty((n, 4), np.float64)
     cam = np.empty((8, 3), np.float64)
