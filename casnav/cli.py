@@ -2,7 +2,8 @@
 
 Each subcommand lives in a module of ``casnav.commands`` that defines ``register(subparsers)``;
 the registered handler takes the parsed arguments and returns an exit code. This is the one place
-where exceptions become user-facing messages.
+where exceptions become user-facing messages. A command that runs numba kernels sets
+``kernels=True`` in its defaults: it then says when numba compiles (``progress.CompileNotice``).
 """
 
 from __future__ import annotations
@@ -51,6 +52,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        if getattr(args, "kernels", False):  # (commands that run numba kernels set kernels=True)
+            from casnav.commands.progress import CompileNotice
+
+            with CompileNotice(enabled=not getattr(args, "quiet", False)):
+                return int(args.func(args) or 0)
         return int(args.func(args) or 0)
     except CasnavError as e:
         print(f"casnav: error: {e}", file=sys.stderr)

@@ -22,7 +22,7 @@ def register(sub) -> None:
     t.add_argument("--wav", metavar="WAV", default=None,
                    help="render the sweep to this WAV offline instead of playing it (no device needed)")
     t.add_argument("--config", default=None, help="TOML config ([sound] table)")
-    t.set_defaults(func=cmd_test)
+    t.set_defaults(func=cmd_test, kernels=True)
 
     r = asub.add_parser("render", help="sonify a detections.jsonl offline into a 2-channel WAV")
     r.add_argument("detections", metavar="DETECTIONS.jsonl")
@@ -34,7 +34,7 @@ def register(sub) -> None:
     r.add_argument("--no-latency", action="store_true",
                    help="start each cue at its frame time instead of frame time + latency_ms")
     r.add_argument("--config", default=None, help="TOML config ([sound] table)")
-    r.set_defaults(func=cmd_render)
+    r.set_defaults(func=cmd_render, kernels=True)
 
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 

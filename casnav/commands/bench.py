@@ -21,4 +21,4 @@ def register(sub) -> None:
         if importlib.util.find_spec(name) is None:  # a benchmark not built yet
             continue
         importlib.import_module(name).register(bsub)
-    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1], kernels=True)  # (for every benchmark)

@@ -20,7 +20,7 @@ def register(sub) -> None:
     _method_args(p)
     p.add_argument("--repeat", type=int, default=1, help="run K times after one warm-up (timing)")
     p.add_argument("--json", action="store_true", help="print median ms per call and map stats as JSON")
-    p.set_defaults(func=run_depth)
+    p.set_defaults(func=run_depth, kernels=True)
 
     e = sub.add_parser("eval-depth", help="score a depth method against ground-truth disparity")
     e.add_argument("left", nargs="?", help="left rectified image")
@@ -33,7 +33,7 @@ def register(sub) -> None:
     e.add_argument("--width", type=int, help="resize the pair (and GT) to this width first")
     _method_args(e)
     e.add_argument("--json", action="store_true", help="print the scores as JSON")
-    e.set_defaults(func=run_eval)
+    e.set_defaults(func=run_eval, kernels=True)
 
 
 def _method_args(p) -> None:

@@ -31,7 +31,7 @@ def register(sub) -> None:
                                                 "(default: eval/ in the working folder)")
     p.add_argument("--json", action="store_true", help="print the JSON instead of the table")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kernels=True)
 
 
 def parse_size(text: str) -> tuple[int, int]:

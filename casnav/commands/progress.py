@@ -1,9 +1,14 @@
-"""A progress bar on stderr for long commands (replay, sim, eval, bench)."""
+"""Progress on stderr for long commands (replay, sim, eval, bench): a progress bar, and a notice
+while numba compiles kernels (a first run on a machine compiles for minutes before its first
+frame, which a bar alone shows as a hang)."""
 
 from __future__ import annotations
 
 import sys
+import threading
 import time
+
+_open_lines: set = set()  # streams on which a bar's line is drawn and not yet ended
 
 
 class ProgressBar:
@@ -39,8 +44,83 @@ class ProgressBar:
                           f"{done}/{total} {rate:5.1f}/s eta {eta:4.0f}s ")
         self.stream.flush()
         self._shown = True
+        _open_lines.add(id(self.stream))
 
     def close(self) -> None:
         if self.enabled and self._shown:
             self.stream.write("\n")
+            self.stream.flush()
+            _open_lines.discard(id(self.stream))
+
+
+class CompileNotice:
+    """``with CompileNotice(): ...``: says on ``stream`` (stderr) when numba starts compiling a
+    kernel inside the block, once, and at the end how many it compiled and how long that took.
+
+    numba compiles only on a cache miss (a fresh install, another CPU, an edited kernel), so a
+    normal run prints nothing. It listens to numba's ``numba:compile`` events, which fire for
+    real compilations only (not for loads from the cache); kernels compiled while compiling
+    another (its callees) count with it. Thread-safe (the depth stage compiles on its workers).
+    """
+
+    def __init__(self, enabled: bool = True, stream=None):
+        self.enabled = enabled
+        self.stream = stream if stream is not None else sys.stderr
+        self.kernels = 0  # top-level compilations seen
+        self.seconds = 0.0  # time spent in them (overlapping ones counted once each)
+        self._lock = threading.Lock()
+        self._local = threading.local()
+
+    def __enter__(self) -> "CompileNotice":
+        if self.enabled:
+            from numba.core import event  # (here: importing numba takes ~0.6 s)
+
+            notice = self
+
+            class _Listener(event.Listener):
+                def on_start(self, ev) -> None:
+                    notice.on_start(ev)
+
+                def on_end(self, ev) -> None:
+                    notice.on_end(ev)
+
+            self._listener = _Listener()
+            event.register("numba:compile", self._listener)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if not self.enabled:
+            return
+        from numba.core import event
+
+        event.unregister("numba:compile", self._listener)
+        if self.kernels:
+            self._say(f"compiled {self.kernels} numba kernel{'s' if self.kernels != 1 else ''} in "
+                      f"{self.seconds:.0f} s; they are cached, so later runs start at once")
+
+    def on_start(self, event) -> None:
+        depth = getattr(self._local, "depth", 0)
+        self._local.depth = depth + 1
+        if depth:
+            return
+        self._local.t0 = time.perf_counter()
+        with self._lock:
+            first = self.kernels == 0
+            self.kernels += 1
+        if first:
+            self._say("numba is compiling casnav's kernels for this CPU (first run only; this can "
+                      "take a few minutes on a slow machine)...")
+
+    def on_end(self, event) -> None:
+        self._local.depth = getattr(self._local, "depth", 1) - 1
+        if self._local.depth == 0:
+            with self._lock:
+                self.seconds += time.perf_counter() - self._local.t0
+
+    def _say(self, text: str) -> None:
+        with self._lock:
+            if id(self.stream) in _open_lines:  # (a bar's line: the bar redraws below)
+                self.stream.write("\n")
+                _open_lines.discard(id(self.stream))
+            self.stream.write(f"casnav: {text}\n")
             self.stream.flush()

@@ -16,7 +16,7 @@ def register(sub) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace an existing clip in OUT")
     p.add_argument("--min-free-mb", type=float, default=None, help="stop cleanly below this free disk space")
     p.add_argument("-v", "--verbose", action="store_true")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kernels=True)
 
 
 def run(args) -> int:

@@ -16,7 +16,7 @@ def register(sub) -> None:
     p.add_argument("--no-sound", action="store_true", help="do not write sound.wav")
     p.add_argument("--seed", type=int, default=0, help="seed of the random choices (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kernels=True)
 
 
 def run(args) -> int:

@@ -27,7 +27,7 @@ def register(sub) -> None:
                    "corrupt@50' (frame position @ seconds), 'cover@40:30' (a hand over the lenses for 30 frames)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on the last stdout line")
     p.add_argument("-v", "--verbose", action="store_true", help="log more (reconnects, device details)")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kernels=True)
 
 
 def add_source_arguments(p, required: bool = True) -> None:

@@ -23,7 +23,7 @@ def register(sub) -> None:
     p.add_argument("--seconds", type=float, default=4.0, help="clip duration, s")
     p.add_argument("--overwrite", action="store_true", help="replace an existing clip in OUT")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, kernels=True)
 
 
 def run(args) -> int:
