@@ -57,6 +57,9 @@ class StereoFrame:
     gt: ground truth when the source has it.
     disparity_px: the camera's own disparity of the left image when it computes one (OAK-D
         on-device stereo), (H, W) float32 px, NaN = invalid; used by depth method "device".
+    right_offset_s: capture time of the right image minus that of the left, s: 0 for a
+        synchronised pair (OAK-D, side-by-side camera), up to the pairing limit for two
+        free-running cameras (``casnav.stereo.desync``).
     """
 
     index: int
@@ -65,6 +68,7 @@ class StereoFrame:
     right: np.ndarray
     gt: FrameGT | None = None
     disparity_px: np.ndarray | None = None
+    right_offset_s: float = 0.0
 
     @property
     def size(self) -> tuple[int, int]:

@@ -45,7 +45,11 @@ META_KEYS = ("format", "version", "fps", "frames", "width", "height", "rectified
 TIMESTAMPS_HEADER = "frame,t_s"
 RECORDING_KEY = "recording"  # our own meta.json key: true while a ClipWriter is open
 DEFAULT_PNG_COMPRESSION = 1  # zlib level 0..9: 1 is fast enough for live recording
-CLIP_ENTRIES = ("meta.json", "calib.yaml", "timestamps.csv", "left", "right", "gt")
+CLIP_ENTRIES = ("meta.json", "calib.yaml", "timestamps.csv", "right_timestamps.csv", "left", "right", "gt")
+# A file of ours (the spec lets writers add files): the right images' capture times, "frame,t_s" as
+# timestamps.csv, written only for an unsynchronised pair (StereoFrame.right_offset_s != 0 for some
+# frame; the rows before the first such frame get the left's time). Without it, a pair is synchronised.
+RIGHT_TIMESTAMPS = "right_timestamps.csv"
 
 
 class DiskFullError(CasnavError):
@@ -130,9 +134,10 @@ def read_meta(path: Path) -> dict:
     return meta
 
 
-def read_timestamps(path: Path) -> list[tuple[str, str]]:
-    """Rows of timestamps.csv as (frame, t_s) strings; header checked. ClipFormatError if unusable."""
-    p = path / "timestamps.csv"
+def read_timestamps(path: Path, name: str = "timestamps.csv") -> list[tuple[str, str]]:
+    """Rows of timestamps.csv (or another file ``name`` of that format) as (frame, t_s) strings;
+    header checked. ClipFormatError if unusable."""
+    p = path / name
     try:
         lines = p.read_text().splitlines()
     except FileNotFoundError:
@@ -210,6 +215,7 @@ class Clip(ClipBase):
             self.timestamps = np.array([float(t) for _, t in rows[:n]], np.float64)
         except ValueError as e:
             raise ClipFormatError(f"{self.path / 'timestamps.csv'}: bad t_s value ({e})") from None
+        self.right_offsets_s = self._read_right_offsets(n)
         gt = self.path / "gt"
         self._has_disp = (gt / "disparity").is_dir()
         self._has_moving = (gt / "moving").is_dir()
@@ -218,6 +224,25 @@ class Clip(ClipBase):
         self.has_gt = self._has_disp or self._has_moving or self._has_objects
         self._objects: list[tuple[GTObject, ...]] | None = None
         self._lock = threading.Lock()
+
+    def _read_right_offsets(self, n: int) -> np.ndarray:
+        """(N,) float64 s: right capture time minus left, from right_timestamps.csv (zeros without it)."""
+        p = self.path / RIGHT_TIMESTAMPS
+        if not p.is_file():
+            return np.zeros(n, np.float64)
+        rows = read_timestamps(self.path, RIGHT_TIMESTAMPS)
+        if len(rows) < n:
+            raise ClipFormatError(f"{p}: {len(rows)} rows but the clip has {n} frames; run "
+                                  f"`casnav clip validate {self.path}`, or delete the file to read the pair "
+                                  "as synchronised")
+        try:
+            t_right = np.array([float(t) for _, t in rows[:n]], np.float64)
+        except ValueError as e:
+            raise ClipFormatError(f"{p}: bad t_s value ({e})") from None
+        off = t_right - self.timestamps
+        if not np.isfinite(off).all():
+            raise ClipFormatError(f"{p}: frame {int(np.argmin(np.isfinite(off)))}: capture time is not a number")
+        return off
 
     def _load_objects(self) -> list[tuple[GTObject, ...]]:
         with self._lock:
@@ -274,7 +299,7 @@ class Clip(ClipBase):
         i = self._check_index(i)
         left, right = self._read_pair(i)
         return StereoFrame(index=i, t_s=float(self.timestamps[i]), left=left, right=right,
-                           gt=self._read_gt(i))
+                           gt=self._read_gt(i), right_offset_s=float(self.right_offsets_s[i]))
 
 
 def open_clip(path: str | os.PathLike, **kwargs) -> ClipBase:
@@ -345,6 +370,7 @@ class ClipWriter:
         self._ts.write(TIMESTAMPS_HEADER + "\n")
         self._sync(self._ts)
         self._objects = None
+        self._right_ts = None  # right_timestamps.csv, opened at the first unsynchronised frame
         self._write_meta(recording=True)
         if self.fsync:
             fsync_dir(self.path)
@@ -493,11 +519,14 @@ class ClipWriter:
                           encode_png(np.asarray(gt.moving_ids).astype(np.uint16, copy=False), self.png_compression)))
         obj_line = objects_line(i, gt.objects) + "\n" if parts[2] else None
         ts_line = f"{i},{float(frame.t_s)!r}\n"
+        right_line = f"{i},{float(frame.t_s) + float(frame.right_offset_s)!r}\n"
+        if not math.isfinite(float(frame.right_offset_s)):
+            raise ClipFormatError(f"{self.path}: frame {i}: right_offset_s is {frame.right_offset_s!r}")
 
         self._in_write = True
         written: list[Path] = []
         ts_pos = self._ts.tell()
-        obj_pos = None
+        obj_pos = right_pos = None
         try:
             if self._gt_parts is None:
                 self._open_gt(parts)
@@ -510,11 +539,17 @@ class ClipWriter:
                 self._sync(self._objects)
             self._ts.write(ts_line)
             self._sync(self._ts)
+            if self._right_ts is None and frame.right_offset_s != 0:
+                self._open_right_timestamps()
+            if self._right_ts is not None:
+                right_pos = self._right_ts.tell()
+                self._right_ts.write(right_line)
+                self._sync(self._right_ts)
             self.frames_written = i + 1
             self._write_meta(recording=True)  # the commit point
         except BaseException as e:
             self.frames_written = i
-            self._rollback(written, ts_pos, obj_pos)
+            self._rollback(written, ts_pos, obj_pos, right_pos)
             self._in_write = False
             if isinstance(e, OSError) and e.errno == errno.ENOSPC:
                 try:
@@ -534,7 +569,21 @@ class ClipWriter:
         if self._pending_signal is not None:
             self._stop_for_signal(self._pending_signal)
 
-    def _rollback(self, written: list[Path], ts_pos: int, obj_pos: int | None) -> None:
+    def _open_right_timestamps(self) -> None:
+        """Start right_timestamps.csv; the frames committed before were synchronised: their right
+        capture times are their left ones (the rows of timestamps.csv)."""
+        earlier = read_timestamps(self.path)[:self.frames_written]
+        f = open(self.path / RIGHT_TIMESTAMPS, "w", newline="\n")
+        f.write(TIMESTAMPS_HEADER + "\n" + "".join(f"{a},{b}\n" for a, b in earlier))
+        self._sync(f)
+        if self.fsync:
+            fsync_dir(self.path)
+        self._right_ts = f
+        if self.fsync:
+            fsync_dir(self.path)
+
+    def _rollback(self, written: list[Path], ts_pos: int, obj_pos: int | None,
+                  right_pos: int | None = None) -> None:
         """Remove what an interrupted write() left of its frame (best effort, never raises)."""
         for p in written:
             for q in (p, p.with_name(TMP_PREFIX + p.name)):
@@ -542,7 +591,7 @@ class ClipWriter:
                     q.unlink()
                 except OSError:
                     pass
-        for f, pos in ((self._ts, ts_pos), (self._objects, obj_pos)):
+        for f, pos in ((self._ts, ts_pos), (self._objects, obj_pos), (self._right_ts, right_pos)):
             if f is None or pos is None:
                 continue
             try:
@@ -564,7 +613,7 @@ class ClipWriter:
         outer = self._in_write
         self._in_write = True  # a signal arriving now is handled once the clip is closed
         try:
-            for f in (self._ts, self._objects):
+            for f in (self._ts, self._objects, self._right_ts):
                 if f is not None:
                     try:
                         self._sync(f)

@@ -71,7 +71,8 @@ def convert_clip(src: str | os.PathLike, out: str | os.PathLike, *, overwrite: b
                 gt = FrameGT(disparity_px=disp if keep_d else None,
                              moving_ids=g.moving_ids if keep_m else None,
                              objects=g.objects if keep_o else None)
-            wr.write(StereoFrame(index=i, t_s=f.t_s, left=f.left, right=f.right, gt=gt))
+            wr.write(StereoFrame(index=i, t_s=f.t_s, left=f.left, right=f.right, gt=gt,
+                                 right_offset_s=f.right_offset_s))
             if progress is not None:
                 progress(i + 1, n)
     return ConvertResult(frames=n, notes=tuple(notes))

@@ -195,6 +195,29 @@ class _Checker:
             self.add("timestamps.csv", None, f"{k} rows but meta.json says {n} frames")
         return k
 
+    def right_timestamps(self, n: int | None) -> None:
+        """right_timestamps.csv, a file of ours (an unsynchronised pair's right capture times):
+        optional; when present, the header of timestamps.csv and a finite time for every frame."""
+        name = "right_timestamps.csv"
+        p = self.path / name
+        if not p.is_file():
+            return
+        lines = p.read_text(errors="replace").splitlines()
+        if not lines or lines[0].strip().lstrip("\ufeff").replace(" ", "") != TIMESTAMPS_HEADER:
+            got = lines[0] if lines else "(empty file)"
+            self.add(name, None, f'header must be "{TIMESTAMPS_HEADER}", got {got!r}')
+            return
+        rows = [ln for ln in lines[1:] if ln.strip()]
+        for i, line in enumerate(rows[:n]):
+            parts = [s.strip() for s in line.split(",")]
+            t = _float(parts[1]) if len(parts) >= 2 else None
+            if not (len(parts) >= 2 and _is_int_str(parts[0]) and int(parts[0]) == i) or t is None \
+                    or not math.isfinite(t):
+                self.add(name, i, f"row {i + 2} must be frame number {i} and a finite t_s, got {line!r}")
+        if n is not None and len(rows) < n:
+            self.add(name, None, f"{len(rows)} rows but meta.json says {n} frames (delete the file to "
+                     "read the pair as synchronised)")
+
     # ------------------------------------------------------------------ frame files
     def frame_files(self, folder: str, n: int) -> set[int]:
         """Indices present in ``folder``; missing and extra frames reported."""
@@ -316,6 +339,7 @@ def validate_clip(path: str | os.PathLike, decode: bool = True) -> list[Problem]
     n, size, rect = c.meta()
     csize = c.calib(size, rect)
     k = c.timestamps(n)
+    c.right_timestamps(n)
     if n is None:  # meta unusable: check the frames the timestamps (or left/) list
         n = k if k is not None else len([f for f in os.listdir(path / "left") if FRAME_FILE.match(f)]) \
             if (path / "left").is_dir() else 0

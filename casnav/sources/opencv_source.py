@@ -195,7 +195,10 @@ class OpenCVStereoSource(SourceBase):
             left, right = _to_gray(left), _to_gray(right)
         if self.raw_rig is not None:
             left, right = self.raw_rig.rectify(np.ascontiguousarray(left), np.ascontiguousarray(right))
-        f = StereoFrame(self._index, tl, np.ascontiguousarray(left), np.ascontiguousarray(right))
+        # (two free-running cameras: the right image's own capture time, for casnav.stereo.desync;
+        # a side-by-side camera gives one image, tr == tl)
+        f = StereoFrame(self._index, tl, np.ascontiguousarray(left), np.ascontiguousarray(right),
+                        right_offset_s=float(tr) - float(tl))
         self._index += 1
         return f
 

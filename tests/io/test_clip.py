@@ -276,3 +276,57 @@ def test_signal_during_a_write_is_handled_after_the_commit(tmp_path, monkeypatch
     c = Clip(p)
     assert len(c) == 2 and c.meta["recording"] is False
     assert_same_frame(c.frame(1), make_frame(1, 6, gt=True))
+
+
+def test_an_unsynchronised_pair_keeps_its_right_capture_times(tmp_path):
+    """Two free-running cameras: each frame's right_offset_s survives the clip, in a file of ours
+    (right_timestamps.csv, "frame,t_s" of the right images), started at the first late frame
+    with the earlier frames' left times; a synchronised clip has no such file."""
+    from dataclasses import replace
+
+    write_clip(tmp_path / "sync", 2)
+    assert not (tmp_path / "sync" / "right_timestamps.csv").exists()
+    assert all(f.right_offset_s == 0.0 for f in open_clip(tmp_path / "sync"))
+
+    offsets = [0.0, 0.0, 0.004, -0.0075, 0.011]
+    frames = [replace(make_frame(i, 3), right_offset_s=o) for i, o in enumerate(offsets)]
+    p = tmp_path / "late"
+    with ClipWriter(p, FPS, small_rig()) as w:
+        for f in frames:
+            w.write(f)
+    rows = (p / "right_timestamps.csv").read_text().splitlines()
+    assert rows[0] == "frame,t_s" and len(rows) == 6
+    assert [float(r.split(",")[1]) for r in rows[1:]] == pytest.approx([f.t_s + o for f, o in zip(frames, offsets)])
+    c = open_clip(p)
+    np.testing.assert_allclose([f.right_offset_s for f in c], offsets, atol=1e-12)
+    assert_same_frame(c.frame(3), frames[3])
+    # a short file is named, with what to do
+    (p / "right_timestamps.csv").write_text("\n".join(rows[:3]) + "\n")
+    with pytest.raises(ClipFormatError, match="right_timestamps.csv: 2 rows but the clip has 5 frames"):
+        open_clip(p)
+
+
+def test_a_failed_unsynchronised_frame_leaves_no_right_capture_time(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    p = tmp_path / "c"
+    w = ClipWriter(p, FPS, small_rig())
+    w.write(replace(make_frame(0, 4), right_offset_s=0.005))
+    real = clipmod.write_atomic
+    calls = []
+
+    def fail_at_meta(path, data, fsync):  # the frame's files and lines are written, the commit fails
+        calls.append(path)
+        if path.name == "meta.json" and len(calls) > 2:
+            raise OSError(5, "I/O error")
+        real(path, data, fsync)
+
+    monkeypatch.setattr(clipmod, "write_atomic", fail_at_meta)
+    with pytest.raises(OSError):
+        w.write(replace(make_frame(1, 4), right_offset_s=0.006))
+    monkeypatch.setattr(clipmod, "write_atomic", real)
+    w.write(replace(make_frame(1, 4), right_offset_s=0.007))
+    w.close()
+    c = open_clip(p)
+    assert len(c) == 2 and len((p / "right_timestamps.csv").read_text().splitlines()) == 3
+    np.testing.assert_allclose([f.right_offset_s for f in c], [0.005, 0.007], atol=1e-12)

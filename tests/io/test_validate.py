@@ -113,6 +113,17 @@ def test_timestamps_header_and_rows(clip):
     assert [(q.frame, q.message.split(":")[0]) for q in probs] == [(1, "row 3"), (None, "2 rows but meta.json says 3 frames (frames 2..2 have no timestamp)")]
 
 
+def test_right_capture_times_of_an_unsynchronised_pair(clip):
+    """right_timestamps.csv is optional; when there, every frame needs a finite time."""
+    (clip / "right_timestamps.csv").write_text("frame,t_s\n0,1.004\n1,1.071\n2,1.138\n")
+    assert errors(validate_clip(clip)) == []
+    (clip / "right_timestamps.csv").write_text("frame,t_s\n0,1.004\n1,nan\n")
+    probs = errors(validate_clip(clip))
+    assert [(q.file, q.frame) for q in probs] == [(str(clip / "right_timestamps.csv"), 1),
+                                                  (str(clip / "right_timestamps.csv"), None)]
+    assert "2 rows but meta.json says 3 frames" in probs[1].message
+
+
 def test_calib_size_differs_from_images(clip):
     from casnav.rig import Rig
 

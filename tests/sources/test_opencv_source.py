@@ -80,6 +80,9 @@ def test_two_cameras_are_paired_and_rectified(tmp_path):
         assert [f.index for f in got] == list(range(len(got)))
         pe = src.pairing_error_ms
         assert pe["count"] == len(got) and 0.0 <= pe["p50"] <= pe["max"] <= 5000.0
+        # each frame carries its right image's own capture time, for the unsynchronised-pair correction
+        offsets_ms = [abs(f.right_offset_s) * 1e3 for f in got]
+        assert max(offsets_ms) == pytest.approx(pe["max"], abs=0.01)  # (the meter rounds)
 
 
 def test_side_by_side_camera_is_split_in_halves(tmp_path):
@@ -94,6 +97,7 @@ def test_side_by_side_camera_is_split_in_halves(tmp_path):
         assert np.mean(np.abs(f.left.astype(int) - g(a))) < 8
         assert np.mean(np.abs(f.right.astype(int) - g(b))) < 8
     assert src.pairing_error_ms["max"] == 0.0
+    assert all(f.right_offset_s == 0.0 for f in got)  # one camera: a synchronised pair
 
 
 def test_missing_camera_is_a_clear_error(tmp_path):
