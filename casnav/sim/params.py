@@ -34,6 +34,10 @@ class SimParams:
     # auto-exposure at work: both cameras' gain swings as 1 + amp·sin(2π t / period) (0 = constant)
     exposure_wave_amp: float = 0.0
     exposure_wave_period_s: float = 2.0
+    # unsynchronised cameras (two free-running UVC cameras paired by timestamp): the right image
+    # is captured this long after the left one (the head and the movers have moved on), s; 0 = a
+    # synchronised pair (the OAK-D, a side-by-side camera)
+    right_time_offset_s: float = 0.0
 
     # ---------------------------------------------------------------- wearer (head-mounted camera)
     walk_speed_mps: tuple = (1.1, 1.35)    # forward walking speed range, m/s

@@ -130,9 +130,12 @@ class SimClip:
 
     def primitives(self, i: int) -> Primitives:
         """Static street plus the movers posed at frame i."""
+        return self._primitives_at(self.t_s(i))
+
+    def _primitives_at(self, t_s: float) -> Primitives:
         b = SceneBuilder()
         for m in self.scenario.movers:
-            m.add_parts(b, self.t_s(i))
+            m.add_parts(b, t_s)
         return Primitives.concat([self.scenario.static, b.build()]) if len(b) else self.scenario.static
 
     def exposure_gain(self, t_s: float) -> float:
@@ -160,9 +163,11 @@ class SimClip:
         t = self.t_s(i)
         pose = self.pose(i)
         prims = self.primitives(i)
-        right_centre = pose.centre_m + pose.R_wc @ np.array([self.rig.baseline_m, 0.0, 0.0])
         left = render_view(prims, pose.R_wc, pose.centre_m, self.rig, s.sun_dir, self.params)
-        right = render_view(prims, pose.R_wc, right_centre, self.rig, s.sun_dir, self.params)
+        dt = self.params.right_time_offset_s  # (an unsynchronised right camera sees a later scene)
+        pose_r, prims_r = (pose, prims) if dt == 0 else (s.head.pose(t + dt), self._primitives_at(t + dt))
+        right_centre = pose_r.centre_m + pose_r.R_wc @ np.array([self.rig.baseline_m, 0.0, 0.0])
+        right = render_view(prims_r, pose_r.R_wc, right_centre, self.rig, s.sun_dir, self.params)
         rng = np.random.default_rng([s.seed, SCENARIOS.index(s.name), i, NOISE_STREAM])
         g = self.exposure_gain(t)
         left_u8 = self._expose(left.radiance, g, 0.0, rng)
@@ -170,7 +175,7 @@ class SimClip:
         disparity = self.rig.disparity_from_depth(np.where(np.isfinite(left.depth_m), left.depth_m, np.nan))
         gt = FrameGT(disparity_px=disparity, moving_ids=left.ids.copy(),
                      objects=gt_objects(s, t, pose, left.depth_m, left.ids))
-        return SimFrame(StereoFrame(i, t, left_u8, right_u8, gt), pose, left, right)
+        return SimFrame(StereoFrame(i, t, left_u8, right_u8, gt, right_offset_s=dt), pose, left, right)
 
     def frames(self) -> Iterator[StereoFrame]:
         for i in range(self.n_frames):

@@ -7,24 +7,31 @@ from typing import Iterator
 from casnav.sources.base import SourceBase, pace
 from casnav.types import StereoFrame
 
-SIM_DEFAULTS = {"seed": 0, "width": 320, "height": 240, "fps": 15.0, "seconds": 4.0}
+SIM_DEFAULTS = {"seed": 0, "width": 320, "height": 240, "fps": 15.0, "seconds": 4.0, "right_delay_ms": 0.0}
 
 
 class SimSource(SourceBase):
-    """Frames of ``casnav.sim.render_scenario(scenario, seed, width, height, fps, seconds)``.
+    """Frames of ``casnav.sim.render_scenario(scenario, seed, width, height, fps, seconds)``;
+    right_delay_ms: the right camera captures this much later (``SimParams.right_time_offset_s``).
 
     paced: release frames at the scenario's fps in real time. Rendering is slower than real time,
     so a paced source renders the whole scenario first (``progress(i, n)`` is called per frame).
     """
 
     def __init__(self, scenario: str, *, seed: int = 0, width: int = 320, height: int = 240,
-                 fps: float = 15.0, seconds: float = 4.0, paced: bool = False, progress=None) -> None:
+                 fps: float = 15.0, seconds: float = 4.0, right_delay_ms: float = 0.0, paced: bool = False,
+                 progress=None) -> None:
+        from dataclasses import replace
+
+        from casnav.sim.params import SimParams
         from casnav.sim.render import render_scenario  # lazy: the renderer compiles numba kernels
 
         self.scenario = scenario
+        params = replace(SimParams(), right_time_offset_s=float(right_delay_ms) / 1e3)
         self.sim = render_scenario(scenario, seed=int(seed), width=int(width), height=int(height),
-                                   fps=float(fps), seconds=float(seconds))
-        self.name = f"sim:{scenario}?seed={seed}&width={width}&height={height}"
+                                   fps=float(fps), seconds=float(seconds), params=params)
+        self.name = f"sim:{scenario}?seed={seed}&width={width}&height={height}" + (
+            f"&right_delay_ms={right_delay_ms:g}" if right_delay_ms else "")
         self.rig = self.sim.rig
         self.fps = float(fps)
         self.seconds = float(seconds)

@@ -5,7 +5,8 @@ Forms (options after ``?`` as ``key=value`` joined by ``&``):
   uvc:L,R                                         two UVC cameras (indices or video files)
   sbs:N                                           one side-by-side UVC camera
   clip:PATH[?loop=1&preload=1]                    a recorded clip (or KITTI folder)
-  sim:SCENARIO[?seed=0&width=320&height=240&fps=15&seconds=4]   a synthetic scenario
+  sim:SCENARIO[?seed=0&width=320&height=240&fps=15&seconds=4&right_delay_ms=0]   a synthetic scenario
+                                                  (right_delay_ms: an unsynchronised right camera)
 """
 
 from __future__ import annotations
@@ -17,13 +18,13 @@ from casnav.sources.base import FrameSource
 
 KINDS = ("oak", "uvc", "sbs", "clip", "sim")
 USAGE = ("expected oak:[MXID], uvc:LEFT,RIGHT, sbs:N, clip:PATH or sim:SCENARIO[?seed=N&width=W&height=H"
-         "&fps=F&seconds=S]")
+         "&fps=F&seconds=S&right_delay_ms=MS]")
 _OPTIONS = {
     "oak": {"width": int, "height": int, "disparity": "bool"},
     "uvc": {"max_pair_error_ms": float},
     "sbs": {},
     "clip": {"loop": "bool", "preload": "bool"},
-    "sim": {"seed": int, "width": int, "height": int, "fps": float, "seconds": float},
+    "sim": {"seed": int, "width": int, "height": int, "fps": float, "seconds": float, "right_delay_ms": float},
 }
 
 

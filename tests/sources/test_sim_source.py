@@ -17,6 +17,19 @@ def test_sim_frames_carry_ground_truth_and_geometry():
     assert np.diff([f.t_s for f in frames]) == pytest.approx(np.full(5, 0.1))
 
 
+def test_a_late_right_camera_is_simulated_and_said():
+    with open_source("sim:static_stand?width=80&height=60&seconds=0.3&fps=10&right_delay_ms=8") as src:
+        assert "right_delay_ms=8" in src.name
+        late = list(src)
+    with open_source("sim:static_stand?width=80&height=60&seconds=0.3&fps=10") as src:
+        synced = list(src)
+    assert all(f.right_offset_s == pytest.approx(0.008) for f in late)
+    assert all(f.right_offset_s == 0.0 for f in synced)
+    # the same left images; the right camera saw the turning head's later view
+    assert all(np.array_equal(a.left, b.left) for a, b in zip(late, synced))
+    assert any(not np.array_equal(a.right, b.right) for a, b in zip(late, synced))
+
+
 def test_paced_sim_is_rendered_first_then_released_in_real_time():
     # for a simulation, --fps is the rate it is rendered at (motion stays physical) and paced at
     calls = []
