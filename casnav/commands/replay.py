@@ -42,6 +42,11 @@ def print_summary(out: Path) -> None:
     if s.get("skipped"):
         print(f"  {s['skipped']} of {s['frames_read']} frames skipped: the clip is faster than the analysis rate "
               f"(analysed at {s['analysis_fps']} fps; [motion] analysis_fps)")
+    if s.get("right_offset_ms"):
+        o = s["right_offset_ms"]
+        print(f"  unsynchronised cameras: the right image came up to {o['max']:.1f} ms after the left (median "
+              f"{o['median']:.1f} ms); depth was corrected for the head's motion, detection still suffers "
+              "(a synchronised camera is better: see the README)")
     for t_s, event in s.get("view_events", []):
         print(f"  {t_s:7.2f} s: {event.replace('_', ' ')}"
               + (" (the camera sees nothing: covered lens, darkness, glare?)" if event == "view_blocked" else ""))

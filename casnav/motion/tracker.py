@@ -71,6 +71,8 @@ from casnav.motion.mlesac import fit_homography
 from casnav.motion.params import MotionParams
 from casnav.motion.slips import find_slips
 from casnav.rig import Rig
+from casnav.stereo.desync import (MAX_INTERVAL_S, MIN_INTERVAL_S, synchronised_point_disparity,
+                                  track_synchronised_disparity)
 from casnav.types import DepthMap, MotionEstimate
 
 
@@ -224,7 +226,8 @@ class MotionTracker:
         self.klt.track(left_gray, float(t_s))
         self._gray = left_gray
 
-    def classify(self, depth: DepthMap) -> MotionEstimate:
+    def classify(self, depth: DepthMap, right_offset_s: float = 0.0,
+                 offset_rotation: np.ndarray | None = None) -> MotionEstimate:
         """Judge the tracks of the current frame against the background model (see module doc).
 
         depth: the dense depth of the frame last passed to ``track``. In the result, ``residual``
@@ -232,7 +235,11 @@ class MotionTracker:
         model, x and y for the homography; NaN = not judged this frame: too young, no depth, or
         an edge point in "skip" mode), ``moving_prob`` the integrated evidence and ``moving``
         its decision; ``ego_R``/``ego_t_m`` the camera motion previous→current (None before a
-        fit exists or when it failed)."""
+        fit exists or when it failed).
+
+        right_offset_s: the pair's right capture time minus the left's (``StereoFrame``); when
+        not 0 the tracks' disparities are corrected for it (``_synchronised_tracks``), newborn
+        ones by ``offset_rotation`` (3, 3), the camera's rotation over that offset, if given."""
         win = self.window
         p = self.params
         if depth.disparity_px.shape != (self.rig.height, self.rig.width):
@@ -243,6 +250,8 @@ class MotionTracker:
         cur = win.current_px
         d = sample_disparity(depth.disparity_px, depth.confidence, cur, p.min_confidence,
                              p.max_disparity_spread_px, p.min_disparity_px)
+        if right_offset_s:
+            d = self._synchronised_tracks(cur, d, right_offset_s, offset_rotation)
         sd = self._sigma_disparity(depth, cur, d)
         if len(self.klt.relaxed_ids):
             slid = slid_tracks(np.isin(win.ids, self.klt.relaxed_ids), win.disparity_px[:, -2],
@@ -296,6 +305,20 @@ class MotionTracker:
             win.forget_history(slipped)
 
     # ------------------------------------------------------------------ depth
+    def _synchronised_tracks(self, cur: np.ndarray, d: np.ndarray, offset_s: float,
+                             offset_rotation: np.ndarray | None) -> np.ndarray:
+        """(N,) track disparities of an unsynchronised pair as a synchronised one would give them
+        (``casnav.stereo.desync``): by each track's own image motion since the last frame, which
+        also holds for a mover; a track born this frame by the camera's rotation over the offset
+        (``offset_rotation``, None: as measured)."""
+        win = self.window
+        out = d if offset_rotation is None else synchronised_point_disparity(cur, d, self.rig, offset_rotation)
+        dt_s = float(win.t_s[-1] - win.t_s[-2]) if win.W > 1 else np.nan
+        if len(d) and MIN_INTERVAL_S <= dt_s <= MAX_INTERVAL_S:
+            before = win.xy[:, -2, 0]
+            out = np.where(np.isfinite(before), track_synchronised_disparity(cur[:, 0], before, dt_s, d, offset_s), out)
+        return np.asarray(out, np.float32)
+
     def _sigma_disparity(self, depth: DepthMap, pts: np.ndarray, d: np.ndarray) -> np.ndarray:
         """(N,) disparity 1-sigma px: σ_Z·d²/(f·B) from the map's depth sigma, else the default; with
         ``texture_sigma`` at most the point's own texture bound (a map-wide sigma is right for the

@@ -19,6 +19,7 @@ import numpy as np
 
 from casnav.motion.view import VIEW_BLOCKED, ViewMonitor
 from casnav.rig import Rig
+from casnav.stereo.desync import RotationRate, synchronised_disparity
 from casnav.types import DepthMap, FrameResult, StereoFrame
 
 
@@ -57,6 +58,8 @@ class FrameProcessor:
         self.motion = MotionTracker(rig, self.config.motion, seed=seed)
         self.objects = ObjectTracker(rig, self.config.objects, seed=seed)
         self.view = ViewMonitor(self.config.motion)
+        self._rotation = None  # RotationRate of the camera from the last ego-motion (casnav.stereo.desync)
+        self._last_t_s = None  # time of the last frame processed
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="casnav-depth")
         self.frames_processed = 0
 
@@ -103,7 +106,18 @@ class FrameProcessor:
     def _finish(self, frame: StereoFrame, depth: DepthMap, depth_ms: float, klt_ms: float,
                 t0: float) -> FrameResult:
         t_motion = time.perf_counter()
-        motion = self.motion.classify(depth)
+        unsynced = frame.right_offset_s != 0 and self.config.depth.unsync_correction and \
+            self.config.depth.method != "device"
+        if unsynced:  # the tracks are corrected by their own motion (newborn ones by the last rotation rate)
+            last = None if self._rotation is None else self._rotation.rotation_over(frame.right_offset_s)
+            motion = self.motion.classify(depth, frame.right_offset_s, last)
+        else:
+            motion = self.motion.classify(depth)
+        dt_s = np.inf if self._last_t_s is None else frame.t_s - self._last_t_s
+        self._rotation = RotationRate.from_ego(motion.ego_R, dt_s, frame.t_s)
+        self._last_t_s = frame.t_s
+        if unsynced:  # the dense map (objects, the result) by this frame's rotation rate
+            depth = self._synchronised(frame, depth, self._rotation)
         t_objects = time.perf_counter()
         objects = self.objects.update(motion, depth, frame.t_s)
         status = self.view.update(motion, frame.t_s)
@@ -135,6 +149,21 @@ class FrameProcessor:
             status=status,
         )
 
+    def _synchronised(self, frame: StereoFrame, depth: DepthMap, rate: RotationRate | None) -> DepthMap:
+        """The depth map of an unsynchronised pair corrected for the camera's rotation between
+        the left and the right capture (``casnav.stereo.desync``) at ``rate`` (None: as it is).
+
+        It runs here, in frame order in live and replay alike, not in the depth stage (which the
+        live loop may run frames ahead): the rate comes from the motion stage, this frame's own
+        ego-motion (half a frame old). Sim, 8 ms late right camera, static stand seed 101 at
+        320x240, bad-1 / MAE of the maps: uncorrected 14.5 % / 0.594 px; by this frame's rate 9.3 /
+        0.448; by the last frame's (1.5 frames old) 10.3 / 0.482; by the true rotation 9.0 / 0.441
+        (synchronised: 7.8 / 0.423); extrapolating the last two rates: 10.2 / 0.485."""
+        if rate is None:
+            return depth
+        R = rate.rotation_over(frame.right_offset_s)
+        return self.depth.depth_map(synchronised_disparity(depth.disparity_px, self.rig, R), depth.confidence)
+
     def _timed_depth(self, frame: StereoFrame):
         t = time.perf_counter()
         depth = self.depth.compute(frame.left, frame.right, frame.disparity_px, where=f"frame {frame.index}")
@@ -145,6 +174,7 @@ class FrameProcessor:
         self.motion.reset()
         self.objects.reset()
         self.view.reset()
+        self._rotation = self._last_t_s = None
 
     def close(self) -> None:
         self._pool.shutdown(wait=True)

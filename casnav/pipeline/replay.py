@@ -93,6 +93,7 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
     view_events: list[list] = []  # [t_s, "view_blocked" | "view_clear"] (casnav.motion.view)
     blocked_s = 0.0  # time the view was blocked, s
     blocked_since = None
+    right_offsets_ms: list[float] = []  # |right - left capture time| of the analysed frames
     result = None
     wall0 = time.perf_counter()
     det_path = out_dir / "detections.jsonl"
@@ -107,6 +108,7 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
                 if gate.take(frame.t_s):
                     result = processor.process(frame)
                     stats.add(dict(result.stage_ms, total=result.latency_ms))
+                    right_offsets_ms.append(abs(frame.right_offset_s) * 1e3)
                     det.write(json.dumps(result.to_json()) + "\n")
                     det.flush()
                     if masks and result.mask is not None:
@@ -157,6 +159,9 @@ def replay_clip(clip_path, out_dir, config=None, progress: ProgressFn | None = N
             "frames_with_objects": n_with_objects,
             "view_events": view_events,  # the camera saw nothing / again (casnav.motion.view)
             "view_blocked_s": round(blocked_s, 3),
+            # an unsynchronised pair (two free-running cameras; casnav.stereo.desync), else null
+            "right_offset_ms": None if not any(right_offsets_ms) else {
+                "median": round(float(np.median(right_offsets_ms)), 3), "max": round(max(right_offsets_ms), 3)},
             "stage_ms": stats.summary(),
             "size": list(clip.rig.image_size),
         }

@@ -56,9 +56,13 @@ class DepthEstimator:
             disp, conf = self._device(left, device_disparity_px, where)
         else:
             disp, conf = compute_disparity(left, right, self.params, matcher=self._matcher)
-        depth = self.rig.depth_from_disparity(disp)
+        return self.depth_map(disp, conf)
+
+    def depth_map(self, disparity_px: np.ndarray, confidence: np.ndarray) -> DepthMap:
+        """The DepthMap of a disparity map ((H, W) float32 px, NaN = invalid) and its confidence."""
+        depth = self.rig.depth_from_disparity(disparity_px)
         sigma = depth_uncertainty(depth, self._f_px, self._baseline_m, self.params.sigma_disparity_px)
-        return DepthMap(disparity_px=disp, depth_m=depth, sigma_depth_m=sigma, confidence=conf)
+        return DepthMap(disparity_px=disparity_px, depth_m=depth, sigma_depth_m=sigma, confidence=confidence)
 
     def _device(self, left: np.ndarray, disp: np.ndarray | None, where: str):
         if disp is None:

@@ -84,6 +84,9 @@ class DepthParams:
     # +-0.011 on the six dev sets (mean -0.002). 8: aloe@320 bad-2 6.30 -> 7.49 %
     coarse_row_scale: int = 4
     coarse_percentile: float = 1.0  # robust min/max: this percentile of the coarse disparities and 100 - it
+    # an unsynchronised pair (StereoFrame.right_offset_s != 0: two free-running cameras) gets its
+    # disparities corrected for the camera's rotation between the two captures (casnav.stereo.desync)
+    unsync_correction: bool = True
     threads: int = 1  # rows are split into this many bands, each run in its own thread (GIL released)
     sigma_disparity_px: float = 0.5  # 1-sigma disparity noise used for sigma_depth_m, px
     # OpenCV StereoSGBM (method "sgbm"); the sample's customary settings.

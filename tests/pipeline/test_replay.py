@@ -182,3 +182,23 @@ def test_a_clip_with_the_lens_covered_says_so_in_summary_video_and_sound(tmp_pat
     print_summary(out)
     printed = capsys.readouterr().out
     assert "view blocked (the camera sees nothing" in printed and "view clear" in printed
+
+
+def test_an_unsynchronised_clip_is_corrected_and_said(replayed, tmp_path, capsys):
+    """A clip whose right camera ran 8 ms late (right_timestamps.csv): the summary and the
+    printout say so (the correction itself: tests/stereo/test_desync.py). A synchronised clip's
+    summary has no such entry."""
+    from dataclasses import replace
+
+    from casnav.commands.replay import print_summary
+    from casnav.sim.params import SimParams
+
+    assert json.loads((replayed / "summary.json").read_text())["right_offset_ms"] is None
+    clip = write_scenario("static_stand", tmp_path / "late", seed=3, width=160, height=120, fps=FPS, seconds=1.0,
+                          params=replace(SimParams(), right_time_offset_s=0.008))
+    assert (clip / "right_timestamps.csv").is_file()
+    out = replay_clip(clip, tmp_path / "out", masks=False, video=False, sound=False)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["right_offset_ms"] == {"median": pytest.approx(8.0), "max": pytest.approx(8.0)}
+    print_summary(out)
+    assert "unsynchronised cameras: the right image came up to 8.0 ms after the left" in capsys.readouterr().out
