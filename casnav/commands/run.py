@@ -87,6 +87,11 @@ def format_summary(stats) -> str:
         lines.append(f"latency capture->sound  p50 {lat['p50']:.1f} ms  p95 {lat['p95']:.1f} ms  max {lat['max']:.1f} ms")
     if det.get("count"):
         lines.append(f"latency capture->detect p50 {det['p50']:.1f} ms  p95 {det['p95']:.1f} ms  max {det['max']:.1f} ms")
+    off = stats.right_offset_ms
+    if off:
+        lines.append(f"unsynchronised cameras: right image p50 {off['p50']:.1f} ms, max {off['max']:.1f} ms from the "
+                     "left; depth is corrected for the head's motion, detection still suffers (a synchronised "
+                     "camera is better: see the README)")
     if stats.events:
         lines.append("status: " + ", ".join(f"{e} at {t:.1f} s" for t, e in stats.events))
     if stats.reconnects:

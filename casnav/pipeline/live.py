@@ -54,7 +54,8 @@ class LiveStats:
     seconds: wall time of the run.  latency_ms: capture → sound update (capture → detection when
     there is no sound path), {count, p50, p95, max}.  detect_latency_ms: capture → detection.
     events: (t_s since start, name) status events.  output_dropped: per output thread, results it
-    skipped.
+    skipped.  right_offset_ms: |right - left capture time| of the processed pairs, {count, p50,
+    p95, max}, or None for a synchronised camera (``casnav.stereo.desync``).
     """
 
     frames_in: int = 0
@@ -72,6 +73,7 @@ class LiveStats:
     recorder: dict | None = None
     audio: dict | None = None
     error: str | None = None
+    right_offset_ms: dict | None = None
 
     @property
     def fps_out(self) -> float:
@@ -86,7 +88,7 @@ class LiveStats:
                 "detect_latency_ms": self.detect_latency_ms,
                 "events": [[round(t, 3), e] for t, e in self.events],
                 "output_dropped": self.output_dropped, "recorder": self.recorder, "audio": self.audio,
-                "error": self.error}
+                "error": self.error, "right_offset_ms": self.right_offset_ms}
 
 
 class _Captured:
@@ -127,6 +129,7 @@ class LivePipeline:
         self._out_qs: dict[str, LatestQueue] = {}
         self.sound_ms = LatencyMeter(params.latency_window, "capture->sound")
         self.detect_ms = LatencyMeter(params.latency_window, "capture->detection")
+        self.offset_ms = LatencyMeter(params.latency_window, "right-left capture")  # (not a latency: a meter)
         self.stats = LiveStats()
         self._threads: list[threading.Thread] = []
         self._state_lock = threading.Lock()
@@ -239,6 +242,8 @@ class LivePipeline:
         s.detect_latency_ms = self.detect_ms.summary()
         s.latency_ms = self.sound_ms.summary() if "sound" in self._out_qs else s.detect_latency_ms
         s.output_dropped = {k: q.dropped for k, q in self._out_qs.items()}
+        offsets = self.offset_ms.summary()
+        s.right_offset_ms = offsets if offsets["count"] and offsets["max"] > 0 else None
         if self.recorder is not None:
             s.recorder = self.recorder.summary()
         return s
@@ -379,6 +384,7 @@ class LivePipeline:
                 now = self.clock()
                 lat_ms = (now - item.t_capture) * 1e3
                 self.detect_ms.add(lat_ms)
+                self.offset_ms.add(abs(frame.right_offset_s) * 1e3)
                 result = replace(result, latency_ms=lat_ms)
                 self.stats.frames_out += 1
                 self._check_overload()

@@ -643,3 +643,18 @@ def test_device_depth_runs_on_the_cameras_disparity_and_needs_it():
         proc.close()
     assert (depth.disparity_px == 2.5).all()
     np.testing.assert_allclose(depth.depth_m, src.rig.f_px * src.rig.baseline_m / 2.5, rtol=1e-6)
+
+
+def test_an_unsynchronised_camera_is_metered_and_said():
+    """Pairs whose right image came 5-9 ms late: the run's summary meters the offsets and says
+    what they mean; a synchronised camera's summary has none."""
+    from casnav.commands.run import format_summary
+
+    frames = [dataclasses.replace(f, right_offset_s=(5 + i % 5) / 1e3) for i, f in enumerate(make_frames(20, 20))]
+    stats = LivePipeline(ListSource(frames, fps=20), SleepProcessor(0.001)).run(seconds=5)
+    off = stats.right_offset_ms
+    assert off["count"] == stats.frames_out == 20 and off["p50"] == pytest.approx(7.0) and off["max"] == 9.0
+    assert stats.to_json()["right_offset_ms"] == off
+    assert "unsynchronised cameras: right image p50 7.0 ms, max 9.0 ms" in format_summary(stats)
+    synced = LivePipeline(ListSource(make_frames(10, 20), fps=20), SleepProcessor(0.001)).run(seconds=5)
+    assert synced.right_offset_ms is None and "unsynchronised" not in format_summary(synced)
