@@ -7,6 +7,8 @@
    ahead in the wearer's direction (the paper's Figure 7 case) at the right depth.
 """
 
+import functools
+
 import cv2
 import numpy as np
 import pytest
@@ -105,6 +107,18 @@ def test_real_motion_finds_the_walker_ahead():
     assert s.approach_scored == 0 or s.approach_accuracy >= 0.9, s.to_dict()  # walking ahead: not approaching
 
 
+FPS = 15.0  # the clips' frame rate (render_scenario's default)
+CACHED_SIZE = (320, 240)  # clips of this size that two chains share are rendered once
+
+
+@functools.lru_cache(maxsize=2)
+def _frames(name, seed, seconds):
+    """(rig, StereoFrames) of a CACHED_SIZE clip, rendered once per session (the crossing's two
+    chains, for one, read the same 60 frames)."""
+    clip = sim_render.render_scenario(name, seed=seed, seconds=seconds, width=CACHED_SIZE[0], height=CACHED_SIZE[1])
+    return clip.rig, tuple(f for f in clip.frames())
+
+
 def run_full_chain(name, seed, seconds, size=(320, 240), first_hit=None, motion_params=None):
     """Dense depth (DepthEstimator) -> MotionTracker -> ObjectTracker on a rendered clip of
     ``size`` (width, height) px. ``first_hit``: a list that receives the ground-truth depth (m)
@@ -115,14 +129,19 @@ def run_full_chain(name, seed, seconds, size=(320, 240), first_hit=None, motion_
     from casnav.objects.tracking import box_iou
     from casnav.stereo.depth import DepthEstimator
 
-    clip = sim_render.render_scenario(name, seed=seed, seconds=seconds, width=size[0], height=size[1])
-    depth_stage = DepthEstimator(clip.rig)
-    motion = MotionTracker(clip.rig, motion_params or MotionParams(), seed=0)
-    tracker = ObjectTracker(clip.rig, seed=0)
+    if tuple(size) == CACHED_SIZE:
+        rig, frames = _frames(name, seed, seconds)
+    else:
+        clip = sim_render.render_scenario(name, seed=seed, seconds=seconds, width=size[0], height=size[1])
+        rig, frames = clip.rig, clip.frames()
+    depth_stage = DepthEstimator(rig)
+    motion = MotionTracker(rig, motion_params or MotionParams(), seed=0)
+    tracker = ObjectTracker(rig, seed=0)
     records = []
+    n_frames = 0
     try:
-        for i in range(clip.n_frames):
-            fr = clip.render(i).frame
+        for i, fr in enumerate(frames):
+            n_frames += 1
             depth = depth_stage.compute(fr.left, fr.right)
             motion.track(fr.left, fr.t_s)
             out = tracker.update(motion.classify(depth), depth, fr.t_s)
@@ -133,7 +152,7 @@ def run_full_chain(name, seed, seconds, size=(320, 240), first_hit=None, motion_
                                        out.nearest))
     finally:
         depth_stage.close()
-    return score_objects(records, clip.n_frames / clip.fps)[0]
+    return score_objects(records, n_frames / FPS)[0]
 
 
 def test_full_chain_walker_ahead_found_and_standing_still_raises_nothing():

@@ -85,11 +85,12 @@ def unsynced_stand():
     from casnav.sim.render import render_scenario
 
     late = render_scenario("static_stand", 101, 320, 240, 15.0, 1.2, replace(SimParams(), right_time_offset_s=0.008))
-    return late, render_scenario("static_stand", 101, 320, 240, 15.0, 1.2)
+    synced = render_scenario("static_stand", 101, 320, 240, 15.0, 1.2)
+    return late.rig, list(late.frames()), list(synced.frames())  # (rendered once: three runs read them)
 
 
-def _depth_errors(clip, correct: bool) -> tuple[float, float]:
-    """Mean bad-1 (%) and MAE (px) of the processor's depth maps against GT, from frame 3 on."""
+def _depth_errors(rig, frames, correct: bool) -> tuple[float, float]:
+    """Mean bad-1 (%) and MAE (px) of the processor's depth maps of ``frames`` against GT, from frame 3 on."""
     from casnav.config import Config
     from casnav.evaluate.depth_metrics import disparity_metrics
     from casnav.pipeline.process import FrameProcessor
@@ -97,8 +98,8 @@ def _depth_errors(clip, correct: bool) -> tuple[float, float]:
     cfg = Config()
     cfg = replace(cfg, depth=replace(cfg.depth, unsync_correction=correct))
     out = []
-    with FrameProcessor(clip.rig, cfg) as proc:
-        for i, f in enumerate(clip.frames()):
+    with FrameProcessor(rig, cfg) as proc:
+        for i, f in enumerate(frames):
             r = proc.process(f)
             if i >= 3:
                 s = disparity_metrics(r.depth.disparity_px, f.gt.disparity_px)["all"]
@@ -111,11 +112,11 @@ def test_the_pipeline_corrects_an_unsynchronised_pair_with_its_own_ego_motion(un
     err far more; corrected with the rotation rates of the motion stage's ego-motion most of that
     is won back. These 1.2 s: bad-1 6.9 % synchronised, 11.1 late, 8.8 corrected; MAE 0.397,
     0.510, 0.432 px (the 4 s clip: 7.8 / 14.5 / 9.3 %, 0.423 / 0.594 / 0.448 px)."""
-    late, synced = unsynced_stand
-    assert all(f.right_offset_s == 0.008 for f in late.frames())
-    bad1_sync, mae_sync = _depth_errors(synced, True)
-    bad1_raw, mae_raw = _depth_errors(late, False)
-    bad1_corr, mae_corr = _depth_errors(late, True)
+    rig, late, synced = unsynced_stand
+    assert all(f.right_offset_s == 0.008 for f in late)
+    bad1_sync, mae_sync = _depth_errors(rig, synced, True)
+    bad1_raw, mae_raw = _depth_errors(rig, late, False)
+    bad1_corr, mae_corr = _depth_errors(rig, late, True)
     assert bad1_raw > bad1_sync + 3.0 and mae_raw > mae_sync + 0.08, (bad1_sync, bad1_raw, mae_sync, mae_raw)
     # a good part of the damage is undone
     assert bad1_corr < bad1_raw - 0.4 * (bad1_raw - bad1_sync), (bad1_sync, bad1_raw, bad1_corr)
