@@ -31,6 +31,9 @@ def format_info(info: dict) -> str:
         f"f, cx, cy:  {info['f_px']:.3f}, {info['cx']:.3f}, {info['cy']:.3f} px",
         f"baseline:   {info['baseline_m']:.5f} m",
         f"has gt:     {'yes' if info['has_gt'] else 'no'}",
+        "pair:       " + ("synchronised" if not info.get("right_offset_ms") else
+                          f"unsynchronised: the right image {info['right_offset_ms']['median']:.1f} ms (median), "
+                          f"up to {info['right_offset_ms']['max']:.1f} ms from the left"),
         f"source:     {info['source']}",
     ])
 

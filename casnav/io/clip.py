@@ -107,11 +107,13 @@ class ClipBase:
     def info(self) -> dict:
         """Summary for ``casnav clip info``: frames, fps, size, duration, geometry, gt, source."""
         r = self.rig
+        off = np.abs(getattr(self, "right_offsets_s", np.zeros(0))) * 1e3  # (casnav clips: right_timestamps.csv)
+        unsync = {"median": float(np.median(off)), "max": float(off.max())} if off.size and off.max() > 0 else None
         return {"path": str(self.path), "kind": type(self).__name__, "frames": len(self),
                 "fps": self.fps, "width": self.size[0], "height": self.size[1],
                 "duration_s": self.duration_s, "rectified_on_read": self.rectified_on_read,
                 "f_px": r.f_px, "cx": r.cx, "cy": r.cy, "baseline_m": r.baseline_m,
-                "has_gt": self.has_gt, "source": self.source}
+                "has_gt": self.has_gt, "source": self.source, "right_offset_ms": unsync}
 
 
 # ============================================================================ reader

@@ -300,6 +300,10 @@ def test_an_unsynchronised_pair_keeps_its_right_capture_times(tmp_path):
     c = open_clip(p)
     np.testing.assert_allclose([f.right_offset_s for f in c], offsets, atol=1e-12)
     assert_same_frame(c.frame(3), frames[3])
+    from casnav.commands.clip import format_info
+    assert c.info()["right_offset_ms"] == pytest.approx({"median": 4.0, "max": 11.0})
+    assert "pair:       unsynchronised: the right image 4.0 ms (median), up to 11.0 ms" in format_info(c.info())
+    assert "pair:       synchronised" in format_info(open_clip(tmp_path / "sync").info())
     # a short file is named, with what to do
     (p / "right_timestamps.csv").write_text("\n".join(rows[:3]) + "\n")
     with pytest.raises(ClipFormatError, match="right_timestamps.csv: 2 rows but the clip has 5 frames"):
