@@ -575,14 +575,18 @@ class ClipWriter:
         """Start right_timestamps.csv; the frames committed before were synchronised: their right
         capture times are their left ones (the rows of timestamps.csv)."""
         earlier = read_timestamps(self.path)[:self.frames_written]
-        f = open(self.path / RIGHT_TIMESTAMPS, "w", newline="\n")
-        f.write(TIMESTAMPS_HEADER + "\n" + "".join(f"{a},{b}\n" for a, b in earlier))
-        self._sync(f)
-        if self.fsync:
-            fsync_dir(self.path)
+        p = self.path / RIGHT_TIMESTAMPS
+        f = open(p, "w", newline="\n")
+        try:
+            f.write(TIMESTAMPS_HEADER + "\n" + "".join(f"{a},{b}\n" for a, b in earlier))
+            self._sync(f)
+            if self.fsync:
+                fsync_dir(self.path)
+        except BaseException:  # (no half-written file: a later late frame starts it again)
+            f.close()
+            p.unlink(missing_ok=True)
+            raise
         self._right_ts = f
-        if self.fsync:
-            fsync_dir(self.path)
 
     def _rollback(self, written: list[Path], ts_pos: int, obj_pos: int | None,
                   right_pos: int | None = None) -> None:
