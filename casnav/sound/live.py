@@ -44,6 +44,24 @@ def reinitialize_portaudio() -> None:
     sd._initialize()
 
 
+def _close_stream(stream) -> None:
+    try:
+        stream.stop()
+        stream.close()
+    except Exception as e:  # a vanished device must not crash the shutdown
+        log.warning("audio: error while closing the stream: %s", e)
+
+
+def _forget_portaudio_at_exit() -> None:
+    """Take sounddevice's atexit handler off (it stops the last stream and terminates PortAudio,
+    which hangs for a stream whose server is gone)."""
+    import atexit
+
+    handler = getattr(sd, "_exit_handler", None)
+    if handler is not None:
+        atexit.unregister(handler)
+
+
 def list_output_devices() -> list[dict]:
     """Output devices: [{index, name, hostapi, channels, default_samplerate, low_latency_s,
     high_latency_s, default}]. Raises DeviceError when PortAudio is missing."""
@@ -142,15 +160,23 @@ class LiveAudio:
         return self
 
     def stop(self) -> None:
-        """Stop and close the stream (never raises)."""
+        """Stop and close the stream (never raises, returns within ``params.close_timeout_s``).
+
+        PortAudio's stop waits for the audio server to acknowledge; when the server died (a JACK
+        server killed with the app, measured: the app then hung at exit for good), it never
+        does. So the stream is closed on a daemon thread; one that does not finish in time is
+        left to the OS, and sounddevice's exit handler (which would stop it again and hang the
+        interpreter's exit) is taken off."""
         self._stopping.set()
         stream, self._stream = self._stream, None
         if stream is not None:
-            try:
-                stream.stop()
-                stream.close()
-            except Exception as e:  # a vanished device must not crash the shutdown
-                log.warning("audio: error while closing the stream: %s", e)
+            closer = threading.Thread(target=_close_stream, args=(stream,), name="casnav-audio-close", daemon=True)
+            closer.start()
+            closer.join(self.params.close_timeout_s)
+            if closer.is_alive():
+                log.warning("audio: the output stream did not close within %.1f s (its audio server gone?); "
+                            "leaving it to the OS", self.params.close_timeout_s)
+                _forget_portaudio_at_exit()
         if self.callback_error is not None:
             log.warning("audio: the callback failed and played silence: %r", self.callback_error)
         self.available = False

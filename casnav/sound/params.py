@@ -67,6 +67,9 @@ class SoundParams:
 
     # ------------------------------------------------------------------ live output
     latency: str = "low"  # PortAudio suggested latency: "low", "high" or seconds as a string
+    # stopping the output stream may wait this long; a stream whose audio server died (JACK gone)
+    # never stops, and the app must still exit (it is then left to the OS), s
+    close_timeout_s: float = 1.0
     device: str = ""  # output device name or index ("" = system default)
 
     def __post_init__(self) -> None:
@@ -75,6 +78,7 @@ class SoundParams:
         checks = (
             (self.sample_rate_hz > 0, f"sample_rate_hz must be > 0, got {self.sample_rate_hz}"),
             (self.blocksize_frames >= 1, f"blocksize_frames must be >= 1, got {self.blocksize_frames}"),
+            (self.close_timeout_s > 0, f"close_timeout_s must be > 0, got {self.close_timeout_s}"),
             (self.master_gain >= 0, f"master_gain must be >= 0, got {self.master_gain}"),
             (self.max_sources >= 1, f"max_sources must be >= 1, got {self.max_sources}"),
             (self.n_voices >= 1, f"n_voices must be >= 1, got {self.n_voices}"),

@@ -144,3 +144,33 @@ def test_stream_dying_mid_run_leaves_the_pipeline_running(jack_server):
         audio.status("overload")
     finally:
         audio.stop()  # and shutting down does not raise
+
+
+def test_a_stream_whose_audio_server_died_does_not_hang_the_shutdown(monkeypatch, caplog):
+    """PortAudio's stop waits for the server's acknowledgement, which never comes once the JACK
+    server is gone (measured: `casnav run` then hung at exit for good). stop() returns after
+    close_timeout_s, says so, and takes sounddevice's exit handler off (it would stop the stream
+    again at exit and hang there)."""
+    import threading
+
+    release = threading.Event()
+
+    class DeadServerStream:
+        def stop(self):
+            release.wait(30)
+
+        def close(self):
+            pass
+
+    unregistered = []
+    monkeypatch.setattr("atexit.unregister", unregistered.append)
+    audio = LiveAudio(SoundParams(close_timeout_s=0.2))
+    audio._stream = DeadServerStream()
+    t0 = time.monotonic()
+    with caplog.at_level("WARNING", logger="casnav.sound"):
+        audio.stop()
+    took = time.monotonic() - t0
+    release.set()
+    assert 0.2 <= took < 1.0 and not audio.available
+    assert "did not close within 0.2 s" in caplog.text
+    assert unregistered == [live.sd._exit_handler]
