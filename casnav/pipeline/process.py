@@ -108,11 +108,10 @@ class FrameProcessor:
         t_motion = time.perf_counter()
         unsynced = frame.right_offset_s != 0 and self.config.depth.unsync_correction and \
             self.config.depth.method != "device"
-        if unsynced:  # the tracks are corrected by their own motion (newborn ones by the last rotation rate)
-            last = None if self._rotation is None else self._rotation.rotation_over(frame.right_offset_s)
-            motion = self.motion.classify(depth, frame.right_offset_s, last)
-        else:
-            motion = self.motion.classify(depth)
+        # an unsynchronised pair's tracks are corrected by their own motion (newborn ones by the last rotation rate)
+        offset_s = frame.right_offset_s if unsynced else 0.0
+        last = self._rotation.rotation_over(offset_s) if offset_s and self._rotation is not None else None
+        motion = self.motion.classify(depth, offset_s, last)
         dt_s = np.inf if self._last_t_s is None else frame.t_s - self._last_t_s
         self._rotation = RotationRate.from_ego(motion.ego_R, dt_s, frame.t_s)
         self._last_t_s = frame.t_s

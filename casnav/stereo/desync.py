@@ -97,7 +97,7 @@ def track_synchronised_disparity(x_now_px: np.ndarray, x_before_px: np.ndarray, 
 
 
 def _synchronised(x, y, d, rig: Rig, R_delta: np.ndarray) -> np.ndarray:
-    K = np.array([[rig.f_px, 0.0, rig.cx], [0.0, rig.f_px, rig.cy], [0.0, 0.0, 1.0]])
+    K = rig.K  # (the rectified pair's: the right camera has the same)
     Hinv = (K @ np.asarray(R_delta, np.float64).T @ np.linalg.inv(K)).astype(np.float32)
     xm = x - d  # matched position in the late right image
     num = Hinv[0, 0] * xm + (Hinv[0, 1] * y + Hinv[0, 2])
