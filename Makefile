@@ -11,7 +11,7 @@ demo: setup
 	$(VENV)/bin/casnav demo
 
 test: setup
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile
 
 clean:
 	rm -rf out .pytest_cache
