@@ -5,7 +5,10 @@ same process, calls interleaved round-robin so machine noise hits all alike; tim
 Every method's holes are filled the same way (``postprocess.fill_holes``) before scoring.
 Each round also times the host yardstick (``bench.host``): an ideally parallel job as long as one
 BT-DP call, on one and on two threads, so the 2-thread speed-ups can be read against what this
-host gave any 2-thread code in the same rounds.
+host gave any 2-thread code in the same rounds. And it times two independent one-thread BT-DP
+calls run at once on two threads: their throughput over one call's is the ceiling of splitting
+one call over two threads for a kernel with this memory traffic on this host (the shared caches
+and memory, and a second vCPU the hypervisor may be lending elsewhere: "steal" time).
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
@@ -50,7 +54,8 @@ def bench_pair(pair, repeat: int = 5, base: DepthParams = DepthParams(), threads
             runners[name, t] = (pt, matcher)
     outputs, times, cpus = {}, {k: [] for k in runners}, {k: [] for k in runners}
     host = []  # (ms 1t, ms 2t) of the ideally parallel job, one per round
-    yardstick = None
+    both = []  # ms of two independent 1-thread BT-DP calls at once, one per round
+    yardstick = twin = twin_pool = None
     try:
         for k, (pt, m) in runners.items():  # warm-up (compiles / loads the numba cache)
             outputs[k] = compute_disparity(pair.left, pair.right, pt, matcher=m)[0]
@@ -59,6 +64,8 @@ def bench_pair(pair, repeat: int = 5, base: DepthParams = DepthParams(), threads
             t0 = time.perf_counter()
             compute_disparity(pair.left, pair.right, pt, matcher=m)
             yardstick = ThreadYardstick((time.perf_counter() - t0) * 1e3)
+            twin, twin_pool = BTDPMatcher(pt), ThreadPoolExecutor(1)
+            compute_disparity(pair.left, pair.right, pt, matcher=twin)
         for _ in range(max(1, repeat)):
             for k, (pt, m) in runners.items():
                 c0, t0 = time.process_time(), time.perf_counter()
@@ -67,12 +74,22 @@ def bench_pair(pair, repeat: int = 5, base: DepthParams = DepthParams(), threads
                 cpus[k].append((time.process_time() - c0) * 1e3)
             if yardstick is not None:
                 host.append(yardstick.sample())
+            if twin is not None:
+                pt, m = runners["bt-dp", threads[0]]
+                t0 = time.perf_counter()
+                other = twin_pool.submit(compute_disparity, pair.left, pair.right, pt, matcher=twin)
+                compute_disparity(pair.left, pair.right, pt, matcher=m)
+                other.result()
+                both.append((time.perf_counter() - t0) * 1e3)
     finally:
         for _, m in runners.values():
             if m is not None:
                 m.close()
         if yardstick is not None:
             yardstick.close()
+        if twin is not None:
+            twin.close()
+            twin_pool.shutdown(wait=True)
     rows = {}
     for name in configs:
         scores = disparity_metrics(outputs[name, threads[0]], pair.gt_px, pair.nonocc)
@@ -89,6 +106,10 @@ def bench_pair(pair, repeat: int = 5, base: DepthParams = DepthParams(), threads
         h1, h2 = np.median(np.array(host), axis=0)
         rows["host"] = {"pair": pair.name, "method": "host", "ms_1t": float(h1), f"ms_{threads[-1]}t": float(h2),
                         "speedup_threads": float(h1 / h2)}
+    if both:  # two calls' work in the time of ms_both: throughput over one call's, as a speed-up
+        one, two = rows["bt-dp"][f"ms_{threads[0]}t"], float(np.median(both))
+        rows["twin"] = {"pair": pair.name, "method": "bt-dp-twin", "ms_1t": one, "ms_both": two,
+                        "speedup_threads": 2.0 * one / two}
     return rows
 
 
@@ -108,6 +129,8 @@ def verdict(rows: dict) -> dict:
     if "host" in rows:  # the ceiling this host gave any 2-thread code in the same rounds
         out["host_ideal_speedup_2t"] = rows["host"]["speedup_threads"]
         out["sgbm_3way_speedup_2t"] = float(rows["sgbm-3way"]["speedup_threads"])
+    if "twin" in rows:  # ... and any split of one BT-DP call, given its memory traffic
+        out["bt_independent_speedup_2t"] = rows["twin"]["speedup_threads"]
     return out
 
 
@@ -129,11 +152,13 @@ def run_bench(pairs=("motorcycle", "aloe", "cones"), widths=(320, 640), repeat: 
             rows = bench_pair(pair, repeat, base)
             v = verdict(rows)
             host = rows.pop("host", None)
+            twin = rows.pop("twin", None)
             if w == min(widths):
                 panels.append((pair, {k: r["_disp"] for k, r in rows.items()}))
             for r in rows.values():
                 r.pop("_disp")
-            results.append({"pair": pair.name, "rows": list(rows.values()), "host": host, "verdict": v})
+            results.append({"pair": pair.name, "rows": list(rows.values()), "host": host, "twin": twin,
+                            "verdict": v})
     report = {"repeat": repeat, "params": base.__dict__, "results": results,
               "all_quality_ok": all(r["verdict"]["quality_ok"] for r in results),
               "all_time_ok": all(r["verdict"]["time_ok"] for r in results),
@@ -187,8 +212,10 @@ def format_table(report: dict) -> str:
                      f"{v.get('bt_speedup_2t', float('nan')):.2f} (target >= {THREAD_TARGET_SPEEDUP}) "
                      f"[{'ok' if v.get('threads_ok') else 'MISSED'}]")
         if "host_ideal_speedup_2t" in v:
+            twin = (f", two independent BT-DP calls at once {v['bt_independent_speedup_2t']:.2f} (the ceiling "
+                    f"for its memory traffic)" if "bt_independent_speedup_2t" in v else "")
             lines.append(f"     2-thread speed-up in the same rounds: an ideally parallel job "
-                         f"{v['host_ideal_speedup_2t']:.2f} (this host's ceiling), SGBM_3WAY "
+                         f"{v['host_ideal_speedup_2t']:.2f} (this host's ceiling){twin}, SGBM_3WAY "
                          f"{v['sgbm_3way_speedup_2t']:.2f}, BT-DP {v['bt_speedup_2t']:.2f}")
     return "\n".join(lines)
 

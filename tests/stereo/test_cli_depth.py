@@ -62,15 +62,22 @@ def test_eval_depth_on_files(tmp_path, pair_files, small_cones, capsys):
 
 def test_bench_pair_table_and_files(tmp_path, small_cones):
     rows = bench_pair(small_cones, repeat=1)
-    assert set(rows) == {"bt-dp", "sgbm-sgbm", "sgbm-3way", "host"}
-    assert all(r["ms_1t"] > 0 and r["ms_2t"] > 0 for r in rows.values())
+    assert set(rows) == {"bt-dp", "sgbm-sgbm", "sgbm-3way", "host", "twin"}
+    assert all(r["ms_1t"] > 0 and r["ms_2t"] > 0 for k, r in rows.items() if k != "twin")
     assert all(rows[k]["cpu_ms_1t"] > 0 for k in ("bt-dp", "sgbm-sgbm", "sgbm-3way"))
     v = verdict(rows)
-    assert set(v) >= {"quality_ok", "time_ok", "threads_ok", "cpu_ratio_vs_sgbm_1t", "host_ideal_speedup_2t"}
+    assert set(v) >= {"quality_ok", "time_ok", "threads_ok", "cpu_ratio_vs_sgbm_1t", "host_ideal_speedup_2t",
+                      "bt_independent_speedup_2t"}
     assert v["host_ideal_speedup_2t"] == rows["host"]["ms_1t"] / rows["host"]["ms_2t"]
+    # two independent 1-thread calls at once: their throughput over the 1-thread call's of the same rounds
+    twin = rows["twin"]
+    assert twin["ms_1t"] == rows["bt-dp"]["ms_1t"] and twin["ms_both"] > 0
+    assert v["bt_independent_speedup_2t"] == 2 * twin["ms_1t"] / twin["ms_both"]
     report = run_bench(("cones",), (160,), repeat=1, out_dir=tmp_path, log=None)
     table = format_table(report)
     assert "bt-dp" in table and "sgbm-3way" in table and "cones@160" in table
     assert "ideally parallel job" in table and report["results"][0]["host"]["ms_2t"] > 0
+    assert "two independent BT-DP calls at once" in table and report["results"][0]["twin"]["ms_both"] > 0
+    assert all(r["method"] != "bt-dp-twin" for r in report["results"][0]["rows"])
     assert json.loads((tmp_path / "bench_depth.json").read_text())["results"][0]["pair"] == "cones@160"
     assert cv2.imread(str(tmp_path / "bench_depth.png")) is not None
