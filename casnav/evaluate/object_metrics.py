@@ -26,6 +26,11 @@ Definitions (all per processed frame; ``EvalParams`` holds the named thresholds)
 * **Delay**: per GT object, from the first frame in which it is counted and within
   ``warn_range_m`` (or the clip's first frame, if it already is) to its first TP at or after
   that frame, seconds; objects never detected after entering are counted as missed warnings.
+* **Warning lead time** (of approaching hazards): per GT object that is counted and GT
+  approaching in at least one frame, its GT TTC in the first frame in which it is both GT
+  approaching and a TP: the time the wearer has left when first told of it. Objects that approach
+  but are never detected while they do are **missed approaching hazards**. Reported: the median
+  and the minimum over objects (the minimum is the worst case a wearer met).
 """
 
 from __future__ import annotations
@@ -100,6 +105,12 @@ def gt_range_rates(frames: Sequence[FrameRecord]) -> dict[tuple[int, int], float
     return out
 
 
+def _range_m(o: GTObject) -> float:
+    """Distance of a GT object from the camera, m (inf when its position is unknown)."""
+    rng = math.sqrt(sum(v * v for v in o.position_m))
+    return rng if math.isfinite(rng) else math.inf
+
+
 def match_frame(fr: FrameRecord, rates: dict[int, float], params: EvalParams = EvalParams()) -> FrameMatch:
     """Match one frame (``rates``: {GT id: range rate m/s} of this frame)."""
     counted, dont_care = counted_objects(fr.gt, params)
@@ -129,8 +140,7 @@ def match_frame(fr: FrameRecord, rates: dict[int, float], params: EvalParams = E
     if counted:
         def key(o):
             rate = rates.get(o.id)
-            rng = math.sqrt(sum(v * v for v in o.position_m))
-            rng = rng if math.isfinite(rng) else math.inf
+            rng = _range_m(o)
             appr = rate is not None and rate < -params.approach_speed_mps
             return urgency_key(appr, rng / -rate if appr else None, rng), o.id
         gt_nearest = min(counted, key=key).id
@@ -160,6 +170,8 @@ class ObjectScores:
     delays_s: tuple[float, ...] = ()
     warn_range_counted: int = 0     # counted GT object-frames within warn_range_m
     warn_range_tp: int = 0          # ... of them matched by a detection
+    warning_ttcs_s: tuple[float, ...] = ()  # per approaching GT object: its GT TTC when first detected approaching, s
+    missed_approaching: int = 0     # approaching GT objects never detected while they approach
 
     def __add__(self, o: "ObjectScores") -> "ObjectScores":
         return ObjectScores(self.frames + o.frames, self.duration_s + o.duration_s, self.tp + o.tp,
@@ -168,7 +180,8 @@ class ObjectScores:
                             self.approach_scored + o.approach_scored, self.approach_correct + o.approach_correct,
                             self.missed_warnings + o.missed_warnings, self.depth_errors_rel + o.depth_errors_rel,
                             self.delays_s + o.delays_s, self.warn_range_counted + o.warn_range_counted,
-                            self.warn_range_tp + o.warn_range_tp)
+                            self.warn_range_tp + o.warn_range_tp, self.warning_ttcs_s + o.warning_ttcs_s,
+                            self.missed_approaching + o.missed_approaching)
 
     @property
     def precision(self):
@@ -204,6 +217,14 @@ class ObjectScores:
         return float(np.median(self.delays_s)) if self.delays_s else None
 
     @property
+    def median_warning_ttc_s(self):
+        return float(np.median(self.warning_ttcs_s)) if self.warning_ttcs_s else None
+
+    @property
+    def min_warning_ttc_s(self):
+        return float(min(self.warning_ttcs_s)) if self.warning_ttcs_s else None
+
+    @property
     def approach_accuracy(self):
         return self.approach_correct / self.approach_scored if self.approach_scored else None
 
@@ -218,6 +239,9 @@ class ObjectScores:
                 "false_alarms": self.false_alarms, "false_alarms_per_min": r(self.false_alarms_per_min),
                 "median_delay_s": r(self.median_delay_s), "warnings": len(self.delays_s),
                 "missed_warnings": self.missed_warnings,
+                "median_warning_ttc_s": r(self.median_warning_ttc_s), "min_warning_ttc_s": r(self.min_warning_ttc_s),
+                "approaching_objects": len(self.warning_ttcs_s) + self.missed_approaching,
+                "missed_approaching": self.missed_approaching,
                 "approach_accuracy": r(self.approach_accuracy), "approach_scored": self.approach_scored,
                 "frames": self.frames, "duration_s": round(self.duration_s, 3)}
 
@@ -259,9 +283,16 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
         runs += len(cur - prev_fp)
         prev_fp = cur
     depth_err, appr_n, appr_ok, warn_n, warn_tp = [], 0, 0, 0, 0
+    approached, warned_ttc = set(), {}  # approaching GT ids; GT id -> GT TTC when first detected approaching
     for k, (fr, m) in enumerate(zip(frames, matches)):
         gt_by_id = {o.id: o for o in fr.gt}
         det_by_id = {int(d["id"]): d for d in fr.detections}
+        closing = {gid: -rates[k, gid] for gid in m.counted
+                   if rates.get((k, gid)) is not None and rates[k, gid] < -params.approach_speed_mps}
+        approached.update(closing)
+        for gid, _, _ in m.matches:
+            if gid in closing and gid not in warned_ttc:
+                warned_ttc[gid] = _range_m(gt_by_id[gid]) / closing[gid]
         in_range = {gid for gid in m.counted if gt_by_id[gid].depth_m <= params.warn_range_m}
         warn_n += len(in_range)
         warn_tp += sum(1 for gid, _, _ in m.matches if gid in in_range)
@@ -294,5 +325,7 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
                           nearest_frames=len(near), nearest_hits=int(sum(near)), false_alarms=runs,
                           approach_scored=appr_n, approach_correct=appr_ok, missed_warnings=missed,
                           depth_errors_rel=tuple(depth_err), delays_s=tuple(delays),
-                          warn_range_counted=warn_n, warn_range_tp=warn_tp)
+                          warn_range_counted=warn_n, warn_range_tp=warn_tp,
+                          warning_ttcs_s=tuple(v for v in warned_ttc.values() if math.isfinite(v)),
+                          missed_approaching=len(approached - set(warned_ttc)))
     return scores, matches

@@ -128,3 +128,37 @@ def test_recall_within_the_warning_range():
     s2, _ = score_objects(frames, 1.0, EvalParams(warn_range_m=20.0))
     assert s2.recall_within_warn_range == pytest.approx(0.5)
     assert ObjectScoresType().recall_within_warn_range is None
+
+
+def test_warning_lead_time_is_the_gt_ttc_when_an_approaching_object_is_first_detected():
+    # from 12 m at 2 m/s, first detected at frame 13 (t 1.3 s): 9.4 m left, TTC 4.7 s
+    s, _ = score_objects(approaching_clip(detect_from=13), 2.0)
+    assert s.warning_ttcs_s == (pytest.approx(4.7, rel=1e-6),) and s.missed_approaching == 0
+    assert s.median_warning_ttc_s == s.min_warning_ttc_s == pytest.approx(4.7, rel=1e-6)
+    d = s.to_dict()
+    assert d["approaching_objects"] == 1 and d["min_warning_ttc_s"] == pytest.approx(4.7, abs=1e-4)
+    # from the first frame: 12 m at 2 m/s, 6 s
+    s0, _ = score_objects(approaching_clip(), 2.0)
+    assert s0.warning_ttcs_s == (pytest.approx(6.0, rel=1e-6),)
+    # pooled over two clips: the worst case is the later warning
+    both = s + s0
+    assert both.min_warning_ttc_s == pytest.approx(4.7, rel=1e-6) and both.median_warning_ttc_s == pytest.approx(5.35)
+    # never detected: a missed approaching hazard, no lead time
+    frames = [FrameRecord(f.frame, f.t_s, f.gt, (), None) for f in approaching_clip()]
+    sm, _ = score_objects(frames, 2.0)
+    assert sm.missed_approaching == 1 and sm.warning_ttcs_s == () and sm.min_warning_ttc_s is None
+    assert sm.to_dict()["approaching_objects"] == 1
+
+
+def test_objects_that_do_not_approach_have_no_lead_time():
+    # a walker receding and one standing still, both detected: no approaching hazard at all
+    frames = []
+    for k in range(10):
+        t = k / FPS
+        away = gt(1, (20, 50, 60, 150), 4.0 + 1.0 * t, x=-1.0)
+        still = gt(2, (200, 80, 240, 160), 6.0, x=2.0)
+        d = (det(11, away.box, away.depth_m), det(12, still.box, still.depth_m))
+        frames.append(FrameRecord(k, t, (away, still), d, 11))
+    s, _ = score_objects(frames, 1.0)
+    assert s.tp == 20 and s.warning_ttcs_s == () and s.missed_approaching == 0
+    assert s.to_dict()["approaching_objects"] == 0 and s.median_warning_ttc_s is None
