@@ -90,7 +90,7 @@ def evaluate_clips(clips, detections=None, out_dir="eval", progress_factory=None
 
 def run(args) -> int:
     from casnav.commands.progress import ProgressBar
-    from casnav.evaluate.report import format_table
+    from casnav.evaluate.report import format_table, hazard_line
 
     factory = None if args.quiet else (lambda label: ProgressBar(label))
     out = args.out or "eval"
@@ -115,5 +115,8 @@ def run(args) -> int:
         print(json.dumps({k: v for k, v in summary.items() if k not in ("plots", "json")}, indent=2))
     else:
         print(format_table(summary))
+        hazards = hazard_line(summary)
+        if hazards:
+            print(hazards)
         print(f"JSON: {summary['json']}   plots: {', '.join(summary['plots'])}", file=sys.stderr)
     return 0

@@ -216,3 +216,19 @@ def format_table(summary: dict) -> str:
     for row in summary["clips"] + [dict(summary["overall"], clip="overall")]:
         lines.append("  ".join([f"{row['clip']:<{w0}}"] + [f"{c:>7}" for c in cells(row)]))
     return "\n".join(lines)
+
+
+def hazard_line(summary: dict) -> str | None:
+    """One line on the approaching hazards of all clips (None when no object approached): how
+    many, how many were reported while approaching, and their time to contact when first reported."""
+    o = summary["overall"]["objects"]
+    n = o["approaching_objects"]
+    if not n:
+        return None
+    line = f"approaching objects: {n}, reported while approaching: {n - o['missed_approaching']}"
+    if o["missed_approaching"]:
+        line += f" (MISSED {o['missed_approaching']})"
+    if o["min_warning_ttc_s"] is not None:
+        line += (f"; time to contact when first reported: worst {o['min_warning_ttc_s']:.2f} s, "
+                 f"median {o['median_warning_ttc_s']:.2f} s")
+    return line

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from casnav.cli import main
-from casnav.evaluate.report import evaluate_clip, format_table, summarize
+from casnav.evaluate.report import evaluate_clip, format_table, hazard_line, summarize
 from casnav.io.clip import ClipWriter
 from casnav.rig import Rig
 from casnav.types import FrameGT, FrameResult, GTObject, StereoFrame, TrackedObject
@@ -176,3 +176,17 @@ def test_eval_without_detections_runs_the_replay(tmp_path, monkeypatch):
     assert calls == [(str(clip), str(tmp_path / "ev" / "walk_clip"))]
     assert summary["overall"]["objects"]["tp"] == 10
     assert (tmp_path / "ev" / "eval.json").is_file() and (tmp_path / "ev" / "walk_clip_eval.png").is_file()
+
+
+def test_hazard_line_says_how_many_approached_and_the_worst_warning():
+    def summary(**o):
+        base = {"approaching_objects": 0, "missed_approaching": 0, "min_warning_ttc_s": None,
+                "median_warning_ttc_s": None}
+        return {"overall": {"objects": dict(base, **o)}}
+
+    assert hazard_line(summary()) is None
+    line = hazard_line(summary(approaching_objects=6, min_warning_ttc_s=3.507, median_warning_ttc_s=5.284))
+    assert line == ("approaching objects: 6, reported while approaching: 6; time to contact when first "
+                    "reported: worst 3.51 s, median 5.28 s")
+    line = hazard_line(summary(approaching_objects=2, missed_approaching=2))
+    assert line == "approaching objects: 2, reported while approaching: 0 (MISSED 2)"
