@@ -217,18 +217,26 @@ def test_last_pending_scene_wins_and_render_allocates_nothing():
     son.render(out)
     son.render(out)
     assert np.abs(out[:, 1]).sum() > np.abs(out[:, 0]).sum()  # the right-hand scene is playing
+    # tracemalloc counts the whole process, and under pytest-xdist the worker's own threads (its
+    # link to the controller) allocate now and then, ~2.6 KB seen: the least growth over a few
+    # rounds is the renderer's, which a buffer allocated per block would show in every round
+    grown = []
     tracemalloc.start()
-    for _ in range(5):
-        son.render(out)
-    snap0, _ = tracemalloc.get_traced_memory()
-    tracemalloc.reset_peak()
-    for i in range(200):
-        if i % 20 == 0:
-            son.status("overload")
-        son.render(out)
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
-    assert peak - snap0 < 1024  # no buffers allocated per block (a block is 3840 bytes)
+    try:
+        for _ in range(5):
+            son.render(out)
+        for _ in range(5):
+            snap0, _ = tracemalloc.get_traced_memory()
+            tracemalloc.reset_peak()
+            for i in range(200):
+                if i % 20 == 0:
+                    son.status("overload")
+                son.render(out)
+            _, peak = tracemalloc.get_traced_memory()
+            grown.append(peak - snap0)
+    finally:
+        tracemalloc.stop()
+    assert min(grown) < 1024, grown  # no buffers allocated per block (a block is 3840 bytes)
 
 
 def test_status_sounds_centred_distinct_and_finite():
