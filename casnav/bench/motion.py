@@ -18,7 +18,6 @@ fall 5 % short), which is what the issue's cost target names.
 from __future__ import annotations
 
 import json
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -218,10 +217,13 @@ def register(bsub) -> None:
 
 
 def _run(args) -> int:
-    def progress(i, n):
-        print(f"\rrendering frames {i}/{n}", end="" if i < n else "\n", file=sys.stderr, flush=True)
+    from casnav.commands.progress import ProgressBar
 
-    report = run_bench(args.scenario, args.seed, args.seconds, args.repeat, args.tracks, args.threads, progress)
+    bar = ProgressBar("rendering frames")
+    try:
+        report = run_bench(args.scenario, args.seed, args.seconds, args.repeat, args.tracks, args.threads, bar)
+    finally:
+        bar.close()
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

@@ -56,12 +56,14 @@ def cmd_validate(args) -> int:
 
 
 def cmd_convert(args) -> int:
-    def progress(done: int, total: int) -> None:
-        if done == total or done % 10 == 0:
-            print(f"\rconvert {done}/{total}", end="" if done < total else "\n", file=sys.stderr, flush=True)
+    from casnav.commands.progress import ProgressBar
 
-    res = convert_clip(args.src, args.out, overwrite=args.overwrite, max_frames=args.max_frames,
-                       progress=None if args.quiet else progress, **_open_kwargs(args))
+    bar = ProgressBar("convert", enabled=not args.quiet)
+    try:
+        res = convert_clip(args.src, args.out, overwrite=args.overwrite, max_frames=args.max_frames,
+                           progress=bar, **_open_kwargs(args))
+    finally:
+        bar.close()
     for note in res.notes:
         print(f"note: {note}", file=sys.stderr)
     print(f"wrote {res.frames} frames to {args.out}")

@@ -11,35 +11,55 @@ import time
 _open_lines: set = set()  # streams on which a bar's line is drawn and not yet ended
 
 
-class ProgressBar:
-    """``bar = ProgressBar("replay"); bar(done, total)``; prints on stderr, at most ~10 times/s.
+def _is_terminal(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # (no isatty, or a closed stream)
+        return False
 
-    Quiet when ``enabled`` is False. ``close()`` ends the line.
+
+class ProgressBar:
+    """``bar = ProgressBar("replay"); bar(done, total)``; prints on stderr.
+
+    On a terminal, one line redrawn at most ~10 times/s. Into a file or a pipe (a log), where a
+    redrawn line would pile up as one endless line, a plain line at each tenth of the work and
+    at its end. Quiet when ``enabled`` is False. ``close()`` ends the terminal's line.
     """
 
     WIDTH = 30
     MIN_INTERVAL_S = 0.1
+    LOG_STEPS = 10  # lines written into a log over the whole work
 
     def __init__(self, label: str, enabled: bool = True, stream=None):
         self.label = label
         self.enabled = enabled
         self.stream = stream if stream is not None else sys.stderr
+        self.terminal = _is_terminal(self.stream)
         self._t0 = time.perf_counter()
         self._last = 0.0
+        self._logged_step = -1
         self._shown = False
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled:
             return
         now = time.perf_counter()
-        if done < total and now - self._last < self.MIN_INTERVAL_S:
-            return
-        self._last = now
         frac = done / total if total else 1.0
-        filled = int(self.WIDTH * frac)
         elapsed = now - self._t0
         rate = done / elapsed if elapsed > 0 else 0.0
         eta = (total - done) / rate if rate > 0 else 0.0
+        if not self.terminal:
+            step = int(self.LOG_STEPS * min(frac, 1.0))
+            if step <= self._logged_step or (step == 0 and done < total):
+                return
+            self._logged_step = step
+            self.stream.write(f"{self.label}: {done}/{total} ({100 * frac:.0f} %) {rate:.1f}/s eta {eta:.0f}s\n")
+            self.stream.flush()
+            return
+        if done < total and now - self._last < self.MIN_INTERVAL_S:
+            return
+        self._last = now
+        filled = int(self.WIDTH * frac)
         self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.WIDTH - filled)}] "
                           f"{done}/{total} {rate:5.1f}/s eta {eta:4.0f}s ")
         self.stream.flush()

@@ -7,6 +7,8 @@ import threading
 
 from casnav.commands.run import add_source_arguments, exit_now, setup_logging, stop_on_signals
 
+LOG_EVERY_S = 10.0  # into a log (stderr not a terminal), a progress line per this much recording, s
+
 
 def register(sub) -> None:
     p = sub.add_parser("record", help="record a stereo camera to a clip folder (crash-safe)")
@@ -28,15 +30,23 @@ def run(args) -> int:
     stop = threading.Event()
     min_free = LiveParams().min_free_mb if args.min_free_mb is None else args.min_free_mb
 
+    terminal = sys.stderr.isatty()
+    next_log_s = [0.0]  # into a log (no terminal): a plain line every LOG_EVERY_S of recording
+
     def progress(n, t_s):
-        sys.stderr.write(f"\rrecording: {n} frames, {t_s:.1f} s ")
+        if terminal:
+            sys.stderr.write(f"\rrecording: {n} frames, {t_s:.1f} s ")
+        elif t_s >= next_log_s[0]:
+            sys.stderr.write(f"recording: {n} frames, {t_s:.1f} s\n")
+            next_log_s[0] = t_s + LOG_EVERY_S
         sys.stderr.flush()
 
     with stop_on_signals(stop):
         with open_source(args.source, calib=args.calib, paced=args.paced, fps=args.fps) as source:
             summary = record_source(source, args.out, seconds=args.seconds, stop_event=stop,
                                     min_free_mb=min_free, overwrite=args.overwrite, progress=progress)
-    sys.stderr.write("\n")
+    if terminal:
+        sys.stderr.write("\n")
     print(f"recorded {summary['frames_written']} frames to {summary['path']}"
           + (f" ({summary['dropped']} could not be written in time)" if summary["dropped"] else "")
           + (f"; {summary['stopped_reason']}" if summary["stopped_reason"] else ""))

@@ -41,8 +41,13 @@ def test_nothing_is_said_when_nothing_is_compiled_or_when_quiet():
     assert quiet.kernels == 0 and out.getvalue() == ""
 
 
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
 def test_the_notice_starts_a_new_line_below_a_drawn_progress_bar():
-    out = io.StringIO()
+    out = _Terminal()
     bar = ProgressBar("replay", stream=out)
     bar(1, 10)
     with CompileNotice(stream=out):
@@ -59,3 +64,31 @@ def test_the_commands_that_run_kernels_ask_for_the_notice():
                  ["depth", "L.png", "R.png", "--out", "D.png"], ["run", "sim:crossing"]):
         assert p.parse_args(argv).kernels, argv
     assert not getattr(p.parse_args(["config", "show"]), "kernels", False)
+
+
+def test_a_terminal_gets_one_redrawn_line():
+    out = _Terminal()
+    bar = ProgressBar("replay", stream=out)
+    for i in range(1, 101):
+        bar(i, 100)
+    bar.close()
+    text = out.getvalue()
+    assert bar.terminal and text.count("\n") == 1 and text.endswith("\n")
+    assert text.count("\r") >= 2 and "100/100" in text.split("\r")[-1]
+
+
+def test_a_log_gets_a_plain_line_per_tenth_of_the_work():
+    out = io.StringIO()  # a file or a pipe: no terminal
+    bar = ProgressBar("replay", stream=out)
+    for i in range(1, 91):
+        bar(i, 90)
+    bar.close()
+    lines = out.getvalue().split("\n")
+    assert not bar.terminal and "\r" not in out.getvalue() and lines[-1] == ""
+    assert len(lines) - 1 == 10 and lines[0].startswith("replay: 9/90 (10 %)")
+    assert lines[-2].startswith("replay: 90/90 (100 %)")
+    few = io.StringIO()
+    bar = ProgressBar("sim", stream=few)
+    for i in range(1, 4):  # fewer steps than tenths: each one, once
+        bar(i, 3)
+    assert [line.split(" (")[0] for line in few.getvalue().splitlines()] == ["sim: 1/3", "sim: 2/3", "sim: 3/3"]

@@ -110,7 +110,9 @@ def test_record_source_stops_on_the_event(tmp_path):
     assert _errors(tmp_path / "c") == []
 
 
-def test_casnav_record_cli(tmp_path, capsys):
+def test_casnav_record_cli(tmp_path, capsys, monkeypatch):
+    import sys
+
     from casnav.cli import main
     from casnav.io.clip import ClipWriter
 
@@ -118,8 +120,11 @@ def test_casnav_record_cli(tmp_path, capsys):
     with ClipWriter(src, 30.0, small_rig(), fsync=False) as w:
         for f in make_frames(10):
             w.write(f)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False)  # stderr into a log: plain lines, none redrawn
     assert main(["record", f"clip:{src}", str(tmp_path / "out"), "--min-free-mb", "0"]) == 0
-    assert "recorded 10 frames" in capsys.readouterr().out
+    printed = capsys.readouterr()
+    assert "recorded 10 frames" in printed.out
+    assert "\r" not in printed.err and printed.err.splitlines()[0].startswith("recording: 10 frames, ")
     assert _errors(tmp_path / "out") == [] and len(Clip(tmp_path / "out")) == 10
     # an existing clip is refused with a clear message
     assert main(["record", f"clip:{src}", str(tmp_path / "out"), "--min-free-mb", "0"]) == 1
