@@ -36,12 +36,9 @@ def run(args) -> int:
     bar.close()
     print_summary(out)
     from casnav.commands.evaluate import evaluate_clips
-    from casnav.evaluate.report import format_table, hazard_line
+    from casnav.evaluate.report import scores_text
 
     summary = evaluate_clips([clip], [out], out / "eval")
-    print(format_table(summary))
-    hazards = hazard_line(summary)
-    if hazards:
-        print(hazards)
+    print(scores_text(summary))
     print(f"scores: {summary['json']}   plot: {', '.join(summary['plots'])}")
     return 0

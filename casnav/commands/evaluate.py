@@ -90,7 +90,7 @@ def evaluate_clips(clips, detections=None, out_dir="eval", progress_factory=None
 
 def run(args) -> int:
     from casnav.commands.progress import ProgressBar
-    from casnav.evaluate.report import format_table, hazard_line
+    from casnav.evaluate.report import scores_text
 
     factory = None if args.quiet else (lambda label: ProgressBar(label))
     out = args.out or "eval"
@@ -114,9 +114,6 @@ def run(args) -> int:
     if args.json:
         print(json.dumps({k: v for k, v in summary.items() if k not in ("plots", "json")}, indent=2))
     else:
-        print(format_table(summary))
-        hazards = hazard_line(summary)
-        if hazards:
-            print(hazards)
+        print(scores_text(summary))
         print(f"JSON: {summary['json']}   plots: {', '.join(summary['plots'])}", file=sys.stderr)
     return 0

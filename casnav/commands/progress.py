@@ -11,7 +11,8 @@ import time
 _open_lines: set = set()  # streams on which a bar's line is drawn and not yet ended
 
 
-def _is_terminal(stream) -> bool:
+def is_terminal(stream) -> bool:
+    """Whether ``stream`` is a terminal (False for a file, a pipe, a closed or odd stream)."""
     try:
         return bool(stream.isatty())
     except (AttributeError, ValueError):  # (no isatty, or a closed stream)
@@ -34,7 +35,7 @@ class ProgressBar:
         self.label = label
         self.enabled = enabled
         self.stream = stream if stream is not None else sys.stderr
-        self.terminal = _is_terminal(self.stream)
+        self.terminal = is_terminal(self.stream)
         self._t0 = time.perf_counter()
         self._last = 0.0
         self._logged_step = -1
@@ -45,20 +46,22 @@ class ProgressBar:
             return
         now = time.perf_counter()
         frac = done / total if total else 1.0
-        elapsed = now - self._t0
-        rate = done / elapsed if elapsed > 0 else 0.0
-        eta = (total - done) / rate if rate > 0 else 0.0
-        if not self.terminal:
+        if self.terminal:
+            if done < total and now - self._last < self.MIN_INTERVAL_S:
+                return
+            self._last = now
+        else:
             step = int(self.LOG_STEPS * min(frac, 1.0))
             if step <= self._logged_step or (step == 0 and done < total):
                 return
             self._logged_step = step
+        elapsed = now - self._t0
+        rate = done / elapsed if elapsed > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else 0.0
+        if not self.terminal:
             self.stream.write(f"{self.label}: {done}/{total} ({100 * frac:.0f} %) {rate:.1f}/s eta {eta:.0f}s\n")
             self.stream.flush()
             return
-        if done < total and now - self._last < self.MIN_INTERVAL_S:
-            return
-        self._last = now
         filled = int(self.WIDTH * frac)
         self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.WIDTH - filled)}] "
                           f"{done}/{total} {rate:5.1f}/s eta {eta:4.0f}s ")

@@ -30,7 +30,9 @@ def run(args) -> int:
     stop = threading.Event()
     min_free = LiveParams().min_free_mb if args.min_free_mb is None else args.min_free_mb
 
-    terminal = sys.stderr.isatty()
+    from casnav.commands.progress import is_terminal
+
+    terminal = is_terminal(sys.stderr)
     next_log_s = [0.0]  # into a log (no terminal): a plain line every LOG_EVERY_S of recording
 
     def progress(n, t_s):

@@ -232,3 +232,9 @@ def hazard_line(summary: dict) -> str | None:
         line += (f"; time to contact when first reported: worst {o['min_warning_ttc_s']:.2f} s, "
                  f"median {o['median_warning_ttc_s']:.2f} s")
     return line
+
+
+def scores_text(summary: dict) -> str:
+    """What the commands print of a summary: the table, then the hazard line when any approached."""
+    hazards = hazard_line(summary)
+    return format_table(summary) + (f"\n{hazards}" if hazards else "")
