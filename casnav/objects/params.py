@@ -38,7 +38,25 @@ class ObjectParams:
                                           # evidence one more frame, at its last position plus its last
                                           # step, objects needing 2 live points: F1 0.794 / 0.866 / 0.846
                                           # -> 0.796 / 0.867 / 0.848 at 320x240 101-106, 0.889 / 0.908 ->
-                                          # 0.894 / 0.899 at 640x400 101+102 / 105+106; not kept)
+                                          # 0.894 / 0.899 at 640x400 101+102 / 105+106; not kept.
+                                          # Session 26, ByteTrack-style: inside a confirmed object's
+                                          # predicted box, at its depth, points counted as moving
+                                          # from moving_prob 0.1 / 0.2 on: F1 / nearest hit / false
+                                          # alarms per min, 320x240 101+102 0.836 / 0.728 / 6.4 ->
+                                          # 0.852 / 0.758 / 5.4 and 0.850 / 0.755 / 5.4, 201+202
+                                          # 0.852 / 0.724 / 3.2 -> 0.854 / 0.727 / 2.1 and unchanged;
+                                          # 640x400 201+202 0.931 / 0.864 / 3.2 -> 0.934 / 0.869 / 1.1
+                                          # and 0.935 / 0.870 / 1.1, but 101+102 0.900 / 0.841 / 10.7
+                                          # -> 0.893 / 0.834 / 13.9 and 0.893 / 0.834 / 11.8: continued
+                                          # boxes widened onto static points at the object's depth
+                                          # (crossing and cyclist_away s102). At 0.1 only for objects
+                                          # whose ground speed is 1 sigma above static_speed_mps, and
+                                          # with the grouping's depth range instead of the association's
+                                          # ratio gate: 0.851 (320x240) and 0.894 / 12.9 (640x400,
+                                          # 101+102). Also each confirmed object looked for first at its
+                                          # prediction, before the mode-depth search: F1 / false alarms
+                                          # 0.828 / 8.6 (101+102) and 0.856 / 6.4 (201+202) at 320x240.
+                                          # Not kept)
     max_objects: int = 6                  # objects extracted per frame (re-applied to box outliers)
 
     # --- mode depth (histogram of log-depth) ----------------------------------------------------
