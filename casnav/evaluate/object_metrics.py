@@ -16,7 +16,11 @@ Definitions (all per processed frame; ``EvalParams`` holds the named thresholds)
   range rate is known and not within ± ``approach_band_mps`` of the threshold (ambiguous cases).
 * **Nearest-object hit rate**: over frames with at least one counted object, the fraction in which
   the detection named by ``nearest`` is matched to the GT most urgent object (approaching ones by
-  GT TTC, then the others by range, as ``casnav.objects.ranking``).
+  GT TTC, then the others by range, as ``casnav.objects.ranking``). Each miss is one of: nothing
+  reported; other objects reported but not the GT most urgent one; the GT most urgent one
+  reported but another named ``nearest``. Misses within ``startup_s`` of the clip's first
+  processed frame are also counted apart (and the frames there), so the rate after the start-up
+  can be read off too.
 * **Depth error**: |depth_det - depth_gt| / depth_gt over TPs (GT depth: median of visible pixels).
 * **False alarms**: an FP run = consecutive processed frames in which the same detection id is a
   FP; false alarms per minute = number of runs / clip duration in minutes.
@@ -172,6 +176,11 @@ class ObjectScores:
     warn_range_tp: int = 0          # ... of them matched by a detection
     warning_ttcs_s: tuple[float, ...] = ()  # per approaching GT object: its GT TTC when first detected approaching, s
     missed_approaching: int = 0     # approaching GT objects never detected while they approach
+    nearest_miss_nothing: int = 0   # nearest misses: frames with nothing reported
+    nearest_miss_others: int = 0    # ... with other objects reported, the GT most urgent one not
+    nearest_miss_ranked: int = 0    # ... with it reported but another named nearest
+    startup_nearest_frames: int = 0  # nearest frames within startup_s of the clip's first frame
+    startup_nearest_misses: int = 0  # ... and misses among them
 
     def __add__(self, o: "ObjectScores") -> "ObjectScores":
         return ObjectScores(self.frames + o.frames, self.duration_s + o.duration_s, self.tp + o.tp,
@@ -181,7 +190,12 @@ class ObjectScores:
                             self.missed_warnings + o.missed_warnings, self.depth_errors_rel + o.depth_errors_rel,
                             self.delays_s + o.delays_s, self.warn_range_counted + o.warn_range_counted,
                             self.warn_range_tp + o.warn_range_tp, self.warning_ttcs_s + o.warning_ttcs_s,
-                            self.missed_approaching + o.missed_approaching)
+                            self.missed_approaching + o.missed_approaching,
+                            self.nearest_miss_nothing + o.nearest_miss_nothing,
+                            self.nearest_miss_others + o.nearest_miss_others,
+                            self.nearest_miss_ranked + o.nearest_miss_ranked,
+                            self.startup_nearest_frames + o.startup_nearest_frames,
+                            self.startup_nearest_misses + o.startup_nearest_misses)
 
     @property
     def precision(self):
@@ -203,6 +217,13 @@ class ObjectScores:
     @property
     def nearest_hit_rate(self):
         return self.nearest_hits / self.nearest_frames if self.nearest_frames else None
+
+    @property
+    def nearest_hit_rate_after_startup(self):
+        """The nearest-object hit rate over the frames after each clip's start-up (``startup_s``)."""
+        n = self.nearest_frames - self.startup_nearest_frames
+        misses = self.nearest_frames - self.nearest_hits - self.startup_nearest_misses
+        return (n - misses) / n if n else None
 
     @property
     def false_alarms_per_min(self):
@@ -235,6 +256,11 @@ class ObjectScores:
                 "recall_within_warn_range": r(self.recall_within_warn_range),
                 "warn_range_counted": self.warn_range_counted,
                 "nearest_hit_rate": r(self.nearest_hit_rate), "nearest_frames": self.nearest_frames,
+                "nearest_miss_nothing": self.nearest_miss_nothing, "nearest_miss_others": self.nearest_miss_others,
+                "nearest_miss_ranked": self.nearest_miss_ranked,
+                "startup_nearest_frames": self.startup_nearest_frames,
+                "startup_nearest_misses": self.startup_nearest_misses,
+                "nearest_hit_rate_after_startup": r(self.nearest_hit_rate_after_startup),
                 "median_depth_error_rel": r(self.median_depth_error_rel),
                 "false_alarms": self.false_alarms, "false_alarms_per_min": r(self.false_alarms_per_min),
                 "median_delay_s": r(self.median_delay_s), "warnings": len(self.delays_s),
@@ -276,6 +302,22 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
     fp = sum(len(m.fp) for m in matches)
     fn = sum(len(m.fn) for m in matches)
     near = [m.nearest_hit for m in matches if m.nearest_hit is not None]
+    miss_kinds = [0, 0, 0]  # nothing reported, others reported, reported but not named nearest
+    startup_n = startup_miss = 0
+    for fr, m in zip(frames, matches):
+        if m.nearest_hit is None:
+            continue
+        startup = fr.t_s - frames[0].t_s < params.startup_s
+        startup_n += startup
+        if m.nearest_hit:
+            continue
+        startup_miss += startup
+        if not fr.detections:
+            miss_kinds[0] += 1
+        elif any(g == m.gt_nearest for g, _, _ in m.matches):
+            miss_kinds[2] += 1
+        else:
+            miss_kinds[1] += 1
     # false-alarm runs: a det id FP in consecutive frames counts once
     runs, prev_fp = 0, set()
     for m in matches:
@@ -327,5 +369,8 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
                           depth_errors_rel=tuple(depth_err), delays_s=tuple(delays),
                           warn_range_counted=warn_n, warn_range_tp=warn_tp,
                           warning_ttcs_s=tuple(v for v in warned_ttc.values() if math.isfinite(v)),
-                          missed_approaching=len(approached - set(warned_ttc)))
+                          missed_approaching=len(approached - set(warned_ttc)),
+                          nearest_miss_nothing=miss_kinds[0], nearest_miss_others=miss_kinds[1],
+                          nearest_miss_ranked=miss_kinds[2], startup_nearest_frames=startup_n,
+                          startup_nearest_misses=startup_miss)
     return scores, matches

@@ -234,7 +234,25 @@ def hazard_line(summary: dict) -> str | None:
     return line
 
 
+def nearest_line(summary: dict, params: EvalParams = EvalParams()) -> str | None:
+    """One line on why the nearest-object hit rate of all clips is what it is (None when it missed
+    no frame): its misses by kind, and how many fell into the clips' start-up (``startup_s``),
+    with the rate after it."""
+    o = summary["overall"]["objects"]
+    misses = o["nearest_miss_nothing"] + o["nearest_miss_others"] + o["nearest_miss_ranked"]
+    if not misses:
+        return None
+    line = (f"nearest-object misses: {misses} of {o['nearest_frames']} frames (nothing reported "
+            f"{o['nearest_miss_nothing']}, others but not it {o['nearest_miss_others']}, it but another "
+            f"named nearest {o['nearest_miss_ranked']}); {o['startup_nearest_misses']} in the first "
+            f"{params.startup_s:g} s of a clip")
+    if o["nearest_hit_rate_after_startup"] is not None:
+        line += f", hit rate after it {o['nearest_hit_rate_after_startup']:.3f}"
+    return line
+
+
 def scores_text(summary: dict) -> str:
-    """What the commands print of a summary: the table, then the hazard line when any approached."""
-    hazards = hazard_line(summary)
-    return format_table(summary) + (f"\n{hazards}" if hazards else "")
+    """What the commands print of a summary: the table, then the hazard line when any approached
+    and the nearest-object line when it missed any frame."""
+    lines = [format_table(summary), hazard_line(summary), nearest_line(summary)]
+    return "\n".join(x for x in lines if x)

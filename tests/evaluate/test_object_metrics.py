@@ -162,3 +162,30 @@ def test_objects_that_do_not_approach_have_no_lead_time():
     s, _ = score_objects(frames, 1.0)
     assert s.tp == 20 and s.warning_ttcs_s == () and s.missed_approaching == 0
     assert s.to_dict()["approaching_objects"] == 0 and s.median_warning_ttc_s is None
+
+
+def test_nearest_misses_by_kind_and_in_the_start_up():
+    # 20 frames at 10 fps of a receding walker (nearer, less urgent) and an approaching car:
+    # frames 0-3 nothing reported, 4-5 only the walker, 6-7 both with the walker named nearest,
+    # from 8 on both with the car named nearest
+    frames = []
+    for k in range(20):
+        t = k / FPS
+        walker = gt(1, (20, 50, 60, 150), 4.0 + 1.0 * t, x=-1.0)
+        car = gt(2, (200, 80, 300, 140), 15.0 - 4.0 * t, x=2.0)
+        dw, dc = det(11, walker.box, walker.depth_m), det(12, car.box, car.depth_m, approaching=True)
+        d, nearest = ((), None) if k < 4 else ((dw,), 11) if k < 6 else ((dw, dc), 11 if k < 8 else 12)
+        frames.append(FrameRecord(k, t, (walker, car), d, nearest))
+    s, _ = score_objects(frames, 2.0, EvalParams(startup_s=0.5))
+    assert s.nearest_frames == 20 and s.nearest_hits == 12
+    assert (s.nearest_miss_nothing, s.nearest_miss_others, s.nearest_miss_ranked) == (4, 2, 2)
+    # the first 0.5 s are frames 0-4: 5 frames, all missed
+    assert (s.startup_nearest_frames, s.startup_nearest_misses) == (5, 5)
+    assert s.nearest_hit_rate_after_startup == pytest.approx(12 / 15)
+    d = (s + s).to_dict()
+    assert (d["nearest_miss_nothing"], d["nearest_miss_others"], d["nearest_miss_ranked"]) == (8, 4, 4)
+    assert (d["startup_nearest_frames"], d["startup_nearest_misses"]) == (10, 10)
+    assert d["nearest_hit_rate_after_startup"] == pytest.approx(0.8)
+    # with no start-up window every frame is after it
+    s0, _ = score_objects(frames, 2.0, EvalParams(startup_s=0.0))
+    assert s0.startup_nearest_frames == 0 and s0.nearest_hit_rate_after_startup == s0.nearest_hit_rate

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from casnav.cli import main
-from casnav.evaluate.report import evaluate_clip, format_table, hazard_line, summarize
+from casnav.evaluate.report import evaluate_clip, format_table, hazard_line, nearest_line, summarize
 from casnav.io.clip import ClipWriter
 from casnav.rig import Rig
 from casnav.types import FrameGT, FrameResult, GTObject, StereoFrame, TrackedObject
@@ -190,3 +190,17 @@ def test_hazard_line_says_how_many_approached_and_the_worst_warning():
                     "reported: worst 3.51 s, median 5.28 s")
     line = hazard_line(summary(approaching_objects=2, missed_approaching=2))
     assert line == "approaching objects: 2, reported while approaching: 0 (MISSED 2)"
+
+
+def test_nearest_line_says_why_the_nearest_object_was_missed():
+    def summary(**o):
+        base = {"nearest_frames": 0, "nearest_miss_nothing": 0, "nearest_miss_others": 0,
+                "nearest_miss_ranked": 0, "startup_nearest_misses": 0, "nearest_hit_rate_after_startup": None}
+        return {"overall": {"objects": dict(base, **o)}}
+
+    assert nearest_line(summary()) is None
+    assert nearest_line(summary(nearest_frames=50, nearest_hit_rate_after_startup=1.0)) is None
+    line = nearest_line(summary(nearest_frames=586, nearest_miss_nothing=71, nearest_miss_others=9,
+                                startup_nearest_misses=60, nearest_hit_rate_after_startup=0.9562))
+    assert line == ("nearest-object misses: 80 of 586 frames (nothing reported 71, others but not it 9, it "
+                    "but another named nearest 0); 60 in the first 1 s of a clip, hit rate after it 0.956")
