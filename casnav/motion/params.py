@@ -32,6 +32,12 @@ class MotionParams:
                                        # (e2e sim 101+102: 4 -> recall 0.61→0.43; 8 / 10 -> false alarms 15→34 / 45 per min;
                                        # session 14, 8 again after the pose-chain fix, 320x240 101-106: F1 0.786 / 0.847 /
                                        # 0.841 -> 0.794 / 0.848 / 0.816, static-walk false-alarm events 1 -> 4; 7: 0.789 on 101+102)
+                                       # (session 26, for the far points only (near_window_frames 6 as now), F1 / nearest hit /
+                                       # false alarms per min: 14 / 18 at 320x240 101+102 0.836 / 0.728 / 6.4 -> 0.835 / 0.727 /
+                                       # 6.4 and 0.839 / 0.741 / 7.5, 201+202 0.852 / 0.724 / 3.2 -> 0.861 / 0.740 / 3.2 and
+                                       # 0.862 / 0.738 / 3.2 (the approaching car found sooner: first warned 3.92 s before
+                                       # contact instead of 3.51); but 14 at 640x400 101+102 0.900 / 0.841 -> 0.892 / 0.829,
+                                       # more false objects on both cyclist_away clips, 201+202 unchanged: not kept)
     near_window_frames: int = 6        # ... but a point whose disparity is not below far_disparity_px is judged from one of
                                        # its last this many frames only (0, or window_frames or more: the whole window for all)
                                        # (5 / 7: F1 0.794 / 0.866 / 0.846 -> 0.749 / 0.857 / 0.835 and 0.787 / 0.853 / 0.845 on
