@@ -99,13 +99,18 @@ def test_dont_care_and_static_objects():
     assert s.nearest_frames == 0 and s.nearest_hit_rate is None
 
 
+def walker_and_car(t, car_speed_mps):
+    """GT at time t: a near walker receding at 1 m/s and a car coming from 15 m at car_speed_mps."""
+    return (gt(1, (20, 50, 60, 150), 4.0 + 1.0 * t, x=-1.0),
+            gt(2, (200, 80, 300, 140), 15.0 - car_speed_mps * t, x=2.0))
+
+
 def test_nearest_is_most_urgent_by_ttc():
     # a near receding walker and a far approaching car: the car is the most urgent
     frames = []
     for k in range(10):
         t = k / FPS
-        walker = gt(1, (20, 50, 60, 150), 4.0 + 1.0 * t, x=-1.0)
-        car = gt(2, (200, 80, 300, 140), 15.0 - 8.0 * t, x=2.0)
+        walker, car = walker_and_car(t, 8.0)
         d = (det(11, walker.box, walker.depth_m), det(12, car.box, car.depth_m, approaching=True))
         frames.append(FrameRecord(k, t, (walker, car), d, 12))
     s, m = score_objects(frames, 1.0)
@@ -171,8 +176,7 @@ def test_nearest_misses_by_kind_and_in_the_start_up():
     frames = []
     for k in range(20):
         t = k / FPS
-        walker = gt(1, (20, 50, 60, 150), 4.0 + 1.0 * t, x=-1.0)
-        car = gt(2, (200, 80, 300, 140), 15.0 - 4.0 * t, x=2.0)
+        walker, car = walker_and_car(t, 4.0)
         dw, dc = det(11, walker.box, walker.depth_m), det(12, car.box, car.depth_m, approaching=True)
         d, nearest = ((), None) if k < 4 else ((dw,), 11) if k < 6 else ((dw, dc), 11 if k < 8 else 12)
         frames.append(FrameRecord(k, t, (walker, car), d, nearest))
