@@ -63,7 +63,13 @@ class MotionParams:
                                        # false alarms 7.5 / 9.6 -> 25.7 / 28.9 per min: weak corners
                                        # slip and are flagged)
     corner_min_distance_px: float = 7.0  # minimum spacing of corners, and radius of "already tracked"
-                                         # (5: recall 0.61→0.67 but false alarms 15→31/min)
+                                         # (5: recall 0.61→0.67 but false alarms 15→31/min; session 26,
+                                         # 5 again at 320x240, F1 / nearest hit / false alarms per min /
+                                         # median delay: 101+102 0.836 / 0.728 / 6.4 / 0.47 s -> 0.838 /
+                                         # 0.735 / 15.0 / 0.57 s, 201+202 0.852 / 0.724 / 3.2 / 0.40 s ->
+                                         # 0.861 / 0.773 / 11.8 / 0.33 s: recall 0.742 / 0.750 -> 0.773 /
+                                         # 0.799, but false alarms on the movers' scenes (none on the
+                                         # static ones); not kept)
     corner_block_px: int = 5           # Shi–Tomasi structure-tensor window, px
     lk_window_px: int = 9              # Lucas–Kanade window side, px (7: e2e F1 0.782 -> 0.708, false alarms 10.7 -> 16.1 per min;
                                        # 15 at 640x400: F1 0.850 -> 0.805; session 16, 7 / 11 px for the tracks flagged moving
