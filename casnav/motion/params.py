@@ -69,9 +69,10 @@ class MotionParams:
                                          # 0.735 / 15.0 / 0.57 s, 201+202 0.852 / 0.724 / 3.2 / 0.40 s ->
                                          # 0.861 / 0.773 / 11.8 / 0.33 s: recall 0.742 / 0.750 -> 0.773 /
                                          # 0.799, but false alarms on the movers' scenes (none on the
-                                         # static ones); 640x400 101+102 0.900 / 0.841 / 10.7 -> 0.915 /
-                                         # 0.858 / 9.6 with a false-alarm event on a static walk,
-                                         # 201+202 0.931 / 0.864 / 3.2 -> 0.923 / 0.858 / 7.5; not kept)
+                                         # static ones); 640x400 101+102 0.900 / 0.841 / 10.7 / 0.30 s ->
+                                         # 0.915 / 0.858 / 9.6 / 0.30 s with a false-alarm event on a
+                                         # static walk, 201+202 0.931 / 0.864 / 3.2 / 0.27 s -> 0.923 /
+                                         # 0.858 / 7.5 / 0.27 s; not kept)
     corner_block_px: int = 5           # Shi–Tomasi structure-tensor window, px
     lk_window_px: int = 9              # Lucas–Kanade window side, px (7: e2e F1 0.782 -> 0.708, false alarms 10.7 -> 16.1 per min;
                                        # 15 at 640x400: F1 0.850 -> 0.805; session 16, 7 / 11 px for the tracks flagged moving
