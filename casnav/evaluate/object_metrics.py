@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -183,19 +183,8 @@ class ObjectScores:
     startup_nearest_misses: int = 0  # ... and misses among them
 
     def __add__(self, o: "ObjectScores") -> "ObjectScores":
-        return ObjectScores(self.frames + o.frames, self.duration_s + o.duration_s, self.tp + o.tp,
-                            self.fp + o.fp, self.fn + o.fn, self.nearest_frames + o.nearest_frames,
-                            self.nearest_hits + o.nearest_hits, self.false_alarms + o.false_alarms,
-                            self.approach_scored + o.approach_scored, self.approach_correct + o.approach_correct,
-                            self.missed_warnings + o.missed_warnings, self.depth_errors_rel + o.depth_errors_rel,
-                            self.delays_s + o.delays_s, self.warn_range_counted + o.warn_range_counted,
-                            self.warn_range_tp + o.warn_range_tp, self.warning_ttcs_s + o.warning_ttcs_s,
-                            self.missed_approaching + o.missed_approaching,
-                            self.nearest_miss_nothing + o.nearest_miss_nothing,
-                            self.nearest_miss_others + o.nearest_miss_others,
-                            self.nearest_miss_ranked + o.nearest_miss_ranked,
-                            self.startup_nearest_frames + o.startup_nearest_frames,
-                            self.startup_nearest_misses + o.startup_nearest_misses)
+        """Pooled scores: every field is a count, a duration or a tuple of samples, so each adds."""
+        return ObjectScores(*(getattr(self, f.name) + getattr(o, f.name) for f in fields(self)))
 
     @property
     def precision(self):
