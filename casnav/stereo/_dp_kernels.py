@@ -1,4 +1,5 @@
-"""numba kernels of the Birchfield–Tomasi scanline dynamic programme (pure: numpy, numba, math only).
+"""numba kernels of the Birchfield–Tomasi scanline dynamic programme (pure: numpy, numba, math and
+the lane vectors of ``casnav.stereo._simd``).
 
 Units: costs are float32 holding multiples of 1/U *half gray levels* (intensities are doubled so
 the half-pixel interpolation of Birchfield–Tomasi stays exact, and U·v is an even integer for
@@ -35,8 +36,9 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-LANES = 16  # scanlines per block (innermost axis: one AVX-512 float32 vector; LLVM's tuning for
-# this CPU kind prefers 256-bit vectors, and forcing 512-bit ones measured the same speed)
+from casnav.stereo._simd import LANES, vlane, vload, vmin, vadd, vmul, vsplat, vstore, vsub
+
+# LANES (casnav.stereo._simd): scanlines per block, the innermost axis, one float32 vector
 # (measured, not kept: 32 lanes with SUBBAND_BLOCKS = 2, the same 64-row cost groups and the
 # same maps, ran 1-2 % faster on the six Middlebury cases and 0-2 % slower on the sim frames,
 # interleaved in one process; the 6 % seen first came from 32-row coarse percentiles, narrower
@@ -279,103 +281,77 @@ def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, ring
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _suffix_min(prev, suff, s):
-    """suff[δ] = min over δ' > δ of prev[δ'] (right occlusion); s = min over all δ of prev.
-    prev, suff: (nd+2, LANES) float32 (rows 1..nd); s: (LANES,) out."""
-    nd = prev.shape[0] - 2
-    nl = prev.shape[1]
-    for l in range(nl):
-        suff[nd, l] = INF
-    for d in range(nd - 1, 0, -1):
-        a = suff[d + 1]
-        b = prev[d + 1]
-        o = suff[d]
-        for l in range(nl):
-            o[l] = min(a[l], b[l])
-    a = suff[1]
-    b = prev[1]
-    for l in range(nl):
-        s[l] = min(a[l], b[l])
-
-
-@njit(nogil=True, cache=True, fastmath=True)
-def _diag_min(pp, diag_a, diag_b):
-    """diag_b[δ] = min(pp[δ − 1], diag_a[δ − 1]) for δ = 2..nd: the running minimum along
-    disparity diagonals (left occlusion). pp, diag_a, diag_b: (nd+2, LANES) float32."""
-    nd = pp.shape[0] - 2
-    nl = pp.shape[1]
-    a = pp.reshape(-1)[nl:]  # one flat loop over rows 2..nd, its indices the loop's own (a loop
-    b = diag_a.reshape(-1)[nl:]  # per disparity: 4.1 -> 2.8 ns per step; offset indices like
-    o = diag_b.reshape(-1)[2 * nl:]  # a[j - nl] are wrap-checked by numba and do not vectorise)
-    for j in range((nd - 1) * nl):
-        o[j] = min(a[j], b[j])
-
-
-@njit(nogil=True, cache=True, fastmath=True)
-def _forward_column(prev, suff, diag, c, unit, kappa_r, top, p, ks, st, cur):
-    """cur[δ] = c[δ] + the cheapest way into (x, δ): from (x−1, δ), a slant step, an occlusion
-    (suff, diag + the jump penalty p) or a start (st); INF beyond the ``top`` valid disparities.
-    prev, suff, diag, cur (nd+2, LANES) float32; c: the column of the cost volume (its cells by
-    ``_match_cost``); p (LANES,)."""
-    nd = prev.shape[0] - 2
-    nl = prev.shape[1]
-    for d in range(1, top + 1):
-        pm = prev[d - 1]
-        p0 = prev[d]
-        pq = prev[d + 1]
-        sf = suff[d]
-        dg = diag[d]
-        cd = c[d]
-        o = cur[d]
-        for l in range(nl):
-            best = min(min(p0[l], min(pm[l], pq[l]) + ks), min(min(sf[l], dg[l]) + p[l], st))
-            o[l] = min(best + _match_cost(cd[l], unit, kappa_r), INF)
-    for d in range(top + 1, nd + 1):
-        o = cur[d]
-        for l in range(nl):
-            o[l] = INF
-    for l in range(nl):
-        cur[0, l] = INF
-        cur[nd + 1, l] = INF
-
-
-@njit(nogil=True, cache=True, fastmath=True)
-def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, suff, diag_a, diag_b, s, estar, endx):
+def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, diag, estar, endx):
     """phi[x, 1 + δ, l] = best cost of a sequence of scanline l whose last match is (x, δ);
     estar[l] = the optimum E* of scanline l (a sequence ending at x < W − 1 pays st once more);
     endx[l] (int32) = the first column where an optimal sequence ends.
 
-    cost: (W, nd+2, LANES) cost volume (``_subband_cost``; disparities d0 + index), phi: (W,
-    nd+2, LANES) float32. jump: (W, LANES) float32 penalty of a jump landing on x.
-    ks: slant cost (INF = off); st: cost of skipping pixels before the first match.
-    Scratch: suff, diag_a, diag_b (nd+2, LANES); s (LANES,). Each step is its own small loop
-    nest over whole lane vectors (LLVM vectorises those; fused, it did not).
+    cost: (W, nd+2, LANES) cost volume (``_subband_cost``; disparities d0 + index; its cells by
+    ``_match_cost``), phi: (W, nd+2, LANES) float32. jump: (W, LANES) float32 penalty of a jump
+    landing on x. ks: slant cost (INF = off); st: cost of skipping pixels before the first match.
+    Scratch: diag (nd+2, LANES) float32.
+
+    Each column is one pass over δ, descending, on whole lane vectors (``_simd``): (x, δ) is
+    entered from (x−1, δ), a slant step from (x−1, δ ± 1), a right occlusion (the running
+    minimum of φ(x−1, δ′ > δ), kept in registers), a left occlusion (diag[δ] = min over k ≥ 1
+    of φ(x−1−k, δ−k), updated in place: δ − 1 is still the previous column's) or a start (st).
+    (Until session 27 three loop nests per column over 16-element lane loops, which LLVM ran as
+    scalar code: 4.5-5.5x the time, the same φ.)
     """
     w, n2, nl = cost.shape
     nd = n2 - 2
-    diag_a[:] = INF
-    diag_b[:] = INF
+    cf = cost.reshape(-1)
+    pf = phi.reshape(-1)
+    jf = jump.reshape(-1)
+    dg = diag.reshape(-1)
+    col = n2 * LANES
+    inf = vsplat(INF)
+    vun = vsplat(unit)
+    vkr = vsplat(kappa_r)
+    vks = vsplat(ks)
+    vst = vsplat(st)
+    for j in range(col):
+        dg[j] = INF
     top = _valid_disparities(0, d0, nd)
     for d in range(n2):
-        for l in range(nl):
-            phi[0, d, l] = min(_match_cost(cost[0, d, l], unit, kappa_r), INF) if 1 <= d <= top else INF
-    for l in range(nl):
+        c = vsub(vmul(vload(cf, d * LANES), vun), vkr)  # _match_cost
+        vstore(pf, d * LANES, vmin(c, inf) if 1 <= d <= top else inf)
+    for l in range(LANES):
         estar[l] = INF
         endx[l] = 0
     for x in range(1, w):
-        _suffix_min(phi[x - 1], suff, s)
-        for l in range(nl):  # s = min_δ phi[x-1]: a sequence may end there (and pay st)
-            e = s[l] + st
+        top = _valid_disparities(x, d0, nd)
+        prv = (x - 1) * col
+        pp = (x - 2) * col
+        cur = x * col
+        p = vload(jf, x * LANES)
+        run = inf  # min of phi[x-1, δ'] over δ' > δ
+        pq = inf  # phi[x-1, δ+1]
+        p0 = vload(pf, prv + nd * LANES)  # phi[x-1, δ]
+        for d in range(nd, 0, -1):
+            pm = vload(pf, prv + (d - 1) * LANES)  # phi[x-1, δ-1]
+            g = inf
+            if x > 1 and d > 1:
+                g = vmin(vload(pf, pp + (d - 1) * LANES), vload(dg, (d - 1) * LANES))
+                vstore(dg, d * LANES, g)
+            if d <= top:
+                best = vmin(vmin(p0, vadd(vmin(pm, pq), vks)), vmin(vadd(vmin(run, g), p), vst))
+                c = vsub(vmul(vload(cf, cur + d * LANES), vun), vkr)  # _match_cost
+                vstore(pf, cur + d * LANES, vmin(vadd(best, c), inf))
+            else:
+                vstore(pf, cur + d * LANES, inf)
+            run = vmin(run, p0)
+            pq = p0
+            p0 = pm
+        vstore(pf, cur, inf)
+        vstore(pf, cur + (nd + 1) * LANES, inf)
+        for l in range(LANES):  # run = min_δ phi[x-1]: a sequence may end there (and pay st)
+            e = vlane(run, l) + st
             if e < estar[l]:
                 estar[l] = e
                 endx[l] = x - 1
-        if x > 1:  # left occlusion: diag[δ] = min_{k≥1} phi[x-1-k, δ-k]
-            _diag_min(phi[x - 2], diag_a, diag_b)
-            diag_a, diag_b = diag_b, diag_a
-        _forward_column(phi[x - 1], suff, diag_a, cost[x], unit, kappa_r, _valid_disparities(x, d0, nd), jump[x],
-                        ks, st, phi[x])
     for d in range(1, nd + 1):  # sequences ending at the last pixel skip nothing
-        for l in range(nl):
+        for l in range(LANES):
             if phi[w - 1, d, l] < estar[l]:
                 estar[l] = phi[w - 1, d, l]
                 endx[l] = w - 1
@@ -736,7 +712,7 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
                 for x in range(w):
                     jb[x, l] = jr[x]
             cost = vol[bi]
-            _forward(cost, un, kr, d0, jb, ks, st, phi, sa, sb, sc, s, estar, endx)
+            _forward(cost, un, kr, d0, jb, ks, st, phi, sa, estar, endx)
             if solver == SOLVER_PATH:
                 _backtrack(cost, un, kr, phi, jb, ks, st, estar, endx, pathi)
                 _finish_path(d0, cost, un, kr, pathi, subpixel, row0, disp, flags, marg, fill, last, td, tf, tm)
