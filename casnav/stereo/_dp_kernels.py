@@ -36,14 +36,13 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from casnav.stereo._simd import LANES, vlane, vload, vmin, vadd, vmul, vsplat, vstore, vsub
+from casnav.stereo._simd import LANES, vadd, vfloat, vlane, vload, vmax, vmin, vmul, vsplat, vstore, vsub, vzero
 
 # LANES (casnav.stereo._simd): scanlines per block, the innermost axis, one float32 vector
 # (measured, not kept: 32 lanes with SUBBAND_BLOCKS = 2, the same 64-row cost groups and the
 # same maps, ran 1-2 % faster on the six Middlebury cases and 0-2 % slower on the sim frames,
 # interleaved in one process; the 6 % seen first came from 32-row coarse percentiles, narrower
 # ranges that cost eval F1 0.002-0.008)
-VECTOR = 16  # float32 elements of one AVX-512 vector
 SUBBAND_BLOCKS = 4  # blocks whose costs are computed together (long SIMD loops over rows)
 INF = np.float32(1e9)  # "impossible" cost; never reached by real sums (< 2^24)
 
@@ -175,51 +174,51 @@ def jump_rows(gray, min_step, reach, base, far, out):
 @njit(nogil=True, cache=True, fastmath=True)
 def _column_rows(l2, lmin, lmax, r2, rmin, rmax, xc, j0, nrows, d0, nd, radius, raw, out):
     """Vertical (2r+1)-box sums of the BT dissimilarity (summed over the C = 1 or 2 channels)
-    of column xc for the ``nrows`` rows starting at padded row j0:
+    of column xc for the ``nrows`` rows starting at padded row j0 (nrows a multiple of LANES):
     out[δ − d0, i] = Σ_c Σ_{k≤2r} BT_c(j0 + i + k, xc, δ) for d0 ≤ δ < d0 + nd,
     right column max(xc − δ, 0). raw: (nrows + 2r rounded up to LANES,) scratch (the images must
     have those rows); out: (nd, nrows); raw and out of the images' dtype (float32 or int16).
-    Long contiguous loops over rows (SIMD-friendly)."""
-    nj = -(-(nrows + 2 * radius) // VECTOR) * VECTOR  # whole vectors (the images have the spare rows)
-    nc = l2.shape[0]
-    z = like(0, raw)
-    # the left column's slices do not change with the disparity: taken once (13 % faster here)
-    la, lmna, lmxa = l2[0, xc, j0:j0 + nj], lmin[0, xc, j0:j0 + nj], lmax[0, xc, j0:j0 + nj]
-    lb, lmnb, lmxb = l2[nc - 1, xc, j0:j0 + nj], lmin[nc - 1, xc, j0:j0 + nj], lmax[nc - 1, xc, j0:j0 + nj]
+    Lane vectors along the rows (``_simd``)."""
+    nj = -(-(nrows + 2 * radius) // LANES) * LANES  # whole vectors (the images have the spare rows)
+    nc, w, hq = l2.shape
+    lf, lnf, lxf = l2.reshape(-1), lmin.reshape(-1), lmax.reshape(-1)
+    rf, rnf, rxf = r2.reshape(-1), rmin.reshape(-1), rmax.reshape(-1)
+    of = out.reshape(-1)
+    la = xc * hq + j0  # channel 0 of the left column; channel nc - 1 at lb
+    lb = ((nc - 1) * w + xc) * hq + j0
     for d in range(nd):
         xr = max(xc - d0 - d, 0)
+        ra = xr * hq + j0
+        rb = ((nc - 1) * w + xr) * hq + j0
         if nc == 2:  # the default (x-derivative + intensity): both channels in one pass
-            ra, rb = r2[0, xr, j0:j0 + nj], r2[1, xr, j0:j0 + nj]
-            rmna, rmnb = rmin[0, xr, j0:j0 + nj], rmin[1, xr, j0:j0 + nj]
-            rmxa, rmxb = rmax[0, xr, j0:j0 + nj], rmax[1, xr, j0:j0 + nj]
-            for j in range(nj):
-                a = la[j]
-                b = ra[j]
-                ea = max(min(max(like(a - rmxa[j], raw), like(rmna[j] - a, raw)),
-                             max(like(b - lmxa[j], raw), like(lmna[j] - b, raw))), z)
-                a = lb[j]
-                b = rb[j]
-                eb = max(min(max(like(a - rmxb[j], raw), like(rmnb[j] - a, raw)),
-                             max(like(b - lmxb[j], raw), like(lmnb[j] - b, raw))), z)
-                raw[j] = like(ea + eb, raw)
-        else:  # one channel
-            ra, rmna, rmxa = r2[0, xr, j0:j0 + nj], rmin[0, xr, j0:j0 + nj], rmax[0, xr, j0:j0 + nj]
-            for j in range(nj):
-                a = la[j]
-                b = ra[j]
-                raw[j] = max(min(max(like(a - rmxa[j], raw), like(rmna[j] - a, raw)),
-                                 max(like(b - lmxa[j], raw), like(lmna[j] - b, raw))), z)
-        o = out[d]
-        if radius == 2:  # the default window: one pass
-            for i in range(nrows):
-                o[i] = like(like(like(raw[i] + raw[i + 1], raw) + like(raw[i + 2] + raw[i + 3], raw), raw)
-                            + raw[i + 4], raw)
+            for j in range(0, nj, LANES):
+                vstore(raw, j, vadd(_bt_vector(lf, lnf, lxf, rf, rnf, rxf, la + j, ra + j),
+                                    _bt_vector(lf, lnf, lxf, rf, rnf, rxf, lb + j, rb + j)))
         else:
-            for i in range(nrows):
-                o[i] = raw[i]
-            for k in range(1, 2 * radius + 1):
-                for i in range(nrows):
-                    o[i] = like(o[i] + raw[i + k], raw)
+            for j in range(0, nj, LANES):
+                vstore(raw, j, _bt_vector(lf, lnf, lxf, rf, rnf, rxf, la + j, ra + j))
+        o = d * out.shape[1]
+        if radius == 2:  # the default window: one pass
+            for i in range(0, nrows, LANES):
+                vstore(of, o + i, vadd(vadd(vadd(vload(raw, i), vload(raw, i + 1)),
+                                            vadd(vload(raw, i + 2), vload(raw, i + 3))), vload(raw, i + 4)))
+        else:
+            for i in range(0, nrows, LANES):
+                v = vload(raw, i)
+                for k in range(1, 2 * radius + 1):
+                    v = vadd(v, vload(raw, i + k))
+                vstore(of, o + i, v)
+
+
+@njit(nogil=True, cache=True, fastmath=True, inline="always")
+def _bt_vector(lf, lnf, lxf, rf, rnf, rxf, il, ir):
+    """Birchfield–Tomasi dissimilarity of LANES rows: left value a at flat offset il against the
+    right envelope at ir, and right value b against the left envelope: max(min(max(a − max_R,
+    min_R − a), max(b − max_L, min_L − b)), 0)."""
+    a = vload(lf, il)
+    b = vload(rf, ir)
+    return vmax(vmin(vmax(vsub(a, vload(rxf, ir)), vsub(vload(rnf, ir), a)),
+                     vmax(vsub(b, vload(lxf, il)), vsub(vload(lnf, il), b))), vzero(a))
 
 
 @njit(nogil=True, cache=True, inline="always")
@@ -248,36 +247,38 @@ def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, ring
     writing twice the bytes took a third of this step, 14 of 43 ms at Aloe@640.)"""
     w = vol.shape[1]
     nl = vol.shape[3]
+    n2 = vol.shape[2]
     nrows = nblk * nl
     k = 2 * radius + 2
+    stride = acc.shape[1]  # rows of acc and of the ring's columns (nblk·LANES used)
+    accf = acc.reshape(-1)
+    volf = vol.reshape(-1)
     for xc in range(min(radius, w - 1) + 1):
         _column_rows(l2, lmin, lmax, r2, rmin, rmax, xc, j0, nrows, d0, nd, radius, raw, ring[xc % k])
+    zero = vzero(vload(accf, 0))
     for d in range(nd):
-        for i in range(nrows):
-            acc[d, i] = 0
+        for i in range(d * stride, d * stride + nrows, LANES):
+            vstore(accf, i, zero)
     for t in range(-radius, radius + 1):
-        sl = ring[min(max(t, 0), w - 1) % k]
+        sl = ring[min(max(t, 0), w - 1) % k].reshape(-1)
         for d in range(nd):
-            for i in range(nrows):
-                acc[d, i] = like(acc[d, i] + sl[d, i], acc)
+            for i in range(d * stride, d * stride + nrows, LANES):
+                vstore(accf, i, vadd(vload(accf, i), vload(sl, i)))
     for x in range(w):
         if x > 0:
             xn = x + radius
             if xn <= w - 1:
                 _column_rows(l2, lmin, lmax, r2, rmin, rmax, xn, j0, nrows, d0, nd, radius, raw, ring[xn % k])
-            sa = ring[min(xn, w - 1) % k]
-            sr = ring[max(x - radius - 1, 0) % k]
+            sa = ring[min(xn, w - 1) % k].reshape(-1)
+            sr = ring[max(x - radius - 1, 0) % k].reshape(-1)
             for d in range(nd):
-                for i in range(nrows):
-                    acc[d, i] = like(acc[d, i] + like(sa[d, i] - sr[d, i], acc), acc)
+                for i in range(d * stride, d * stride + nrows, LANES):
+                    vstore(accf, i, vadd(vload(accf, i), vsub(vload(sa, i), vload(sr, i))))
         top = _valid_disparities(x, d0, nd)
         for b in range(nblk):
-            cx = vol[b, x]
+            dst = ((b * w + x) * n2 + 1) * nl
             for d in range(top):
-                src = acc[d, b * nl:(b + 1) * nl]
-                dst = cx[d + 1]
-                for l in range(nl):
-                    dst[l] = src[l]
+                vstore(volf, dst + d * nl, vload(accf, d * stride + b * nl))
 
 
 @njit(nogil=True, cache=True, fastmath=True)
@@ -314,7 +315,7 @@ def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, diag, estar, endx):
         dg[j] = INF
     top = _valid_disparities(0, d0, nd)
     for d in range(n2):
-        c = vsub(vmul(vload(cf, d * LANES), vun), vkr)  # _match_cost
+        c = vsub(vmul(vfloat(vload(cf, d * LANES)), vun), vkr)  # _match_cost
         vstore(pf, d * LANES, vmin(c, inf) if 1 <= d <= top else inf)
     for l in range(LANES):
         estar[l] = INF
@@ -336,7 +337,7 @@ def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, diag, estar, endx):
                 vstore(dg, d * LANES, g)
             if d <= top:
                 best = vmin(vmin(p0, vadd(vmin(pm, pq), vks)), vmin(vadd(vmin(run, g), p), vst))
-                c = vsub(vmul(vload(cf, cur + d * LANES), vun), vkr)  # _match_cost
+                c = vsub(vmul(vfloat(vload(cf, cur + d * LANES)), vun), vkr)  # _match_cost
                 vstore(pf, cur + d * LANES, vmin(vadd(best, c), inf))
             else:
                 vstore(pf, cur + d * LANES, inf)
