@@ -36,7 +36,8 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from casnav.stereo._simd import LANES, vadd, vfloat, vlane, vload, vmax, vmin, vmul, vsplat, vstore, vsub, vzero
+from casnav.stereo._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vlane, vle, vload,
+                                 vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
 
 # LANES (casnav.stereo._simd): scanlines per block, the innermost axis, one float32 vector
 # (measured, not kept: 32 lanes with SUBBAND_BLOCKS = 2, the same 64-row cost groups and the
@@ -568,47 +569,67 @@ def _backtrack(cost, unit, kappa_r, phi, jump, ks, st, estar, endx, pathi):
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _finish_path(d0, cost, unit, kappa_r, pathi, subpixel, row0, disp, flags, marg, fill, last, td, tf, tm):
+def _finish_path(d0, cost, unit, kappa_r, pathi, subpixel, row0, disp, flags, marg, fill, td, tf, tm):
     """Path solver outputs. Matched pixels take their path disparity (subpixel); an unmatched
     (occluded) pixel takes the smaller of the nearest matches left and right of it on its
     scanline (BT: an occluded pixel belongs to the farther surface). margin = curvature of the
     aggregated cost at the match, c(δ−1) − 2c(δ) + c(δ+1) (0 where it is not defined). Every pixel
     passes the LR check: the path's matches are one-to-one by construction.
-    Scratch fill (W, LANES), last (LANES,) int32; td, tm (W, LANES) float32, tf (W, LANES) uint8:
-    the outputs are made lane-innermost, branch-free, then copied into image layout
-    (``_lanes_to_rows``)."""
+    Scratch fill (W, LANES) int32; td, tm (W, LANES) float32, tf (W, LANES) uint8: the outputs
+    are made on lane vectors (``_simd``; the parabola's costs gathered from each lane's own
+    disparity), then copied into image layout (``_lanes_to_rows``). (Until session 27 a loop
+    over the lanes, which LLVM ran element by element: 3.05 -> 1.09 ms per Motorcycle@320 call.)"""
     w, n2, nl = cost.shape
-    for l in range(nl):
-        last[l] = 0
+    nd = n2 - 2
+    pf = pathi.reshape(-1)
+    ff = fill.reshape(-1)
+    cf = cost.reshape(-1)
+    df = td.reshape(-1)
+    gf = tf.reshape(-1)
+    mf = tm.reshape(-1)
+    zero = vfill(0, pf)
+    one = vfill(1, pf)
+    last = zero
     for x in range(w):  # nearest match to the left (or the pixel's own)
-        pr = pathi[x]
-        fr = fill[x]
-        for l in range(nl):
-            i = pr[l]
-            v = i if i > 0 else last[l]
-            last[l] = v
-            fr[l] = v
-    for l in range(nl):
-        last[l] = 0
+        i = vload(pf, x * LANES)
+        last = vwhere(vgt(i, zero), i, last)
+        vstore(ff, x * LANES, last)
+    cells = viota()  # lane l of the column's cell (δ index k) is at k·LANES + l
+    stride = vfill(LANES, pf)
+    refine = veq(vfill(1 if subpixel else 0, pf), one)  # all lanes or none
+    half = vsplat(0.5)
+    dzero = vdouble(vsplat(0.0))
+    done = vdouble(vsplat(1.0))
+    dhalf = vdouble(half)
+    dminus_half = vdouble(vsplat(-0.5))
+    vun = vsplat(unit)
+    vkr = vsplat(kappa_r)
+    on_flags = vfill(FLAG_ON_PATH | FLAG_LR_OK, gf)
+    off_flags = vfill(FLAG_LR_OK, gf)
+    top_index = vfill(nd - 1, pf)
+    last = zero
     for x in range(w - 1, -1, -1):  # and to the right: the smaller disparity
-        pr = pathi[x]
-        fr = fill[x]
-        cx = cost[x]
-        dr = td[x]
-        fo = tf[x]
-        mr = tm[x]
-        for l in range(nl):
-            i = pr[l]
-            a = fr[l]
-            b = last[l]
-            f = max(a if b == 0 else (b if a == 0 else min(a, b)), 1)
-            on = i > 0
-            last[l] = i if on else b
-            bdl = (i if on else f) - 1  # (0 <= bdl < nd: the three costs of the parabola exist)
-            v, den, inside = _parabola(cx, unit, kappa_r, l, bdl, d0, x, subpixel)
-            dr[l] = v
-            fo[l] = (FLAG_ON_PATH | FLAG_LR_OK) if on else FLAG_LR_OK
-            mr[l] = max(den, np.float32(0)) if inside else np.float32(0)
+        i = vload(pf, x * LANES)
+        a = vload(ff, x * LANES)
+        b = last
+        f = vmax(vwhere(veq(b, zero), a, vwhere(veq(a, zero), b, vmin(a, b))), one)
+        on = vgt(i, zero)
+        last = vwhere(on, i, b)
+        bdl = vsub(vwhere(on, i, f), one)  # (0 <= bdl < nd: the three costs of the parabola exist)
+        idx = vadd(vmul(bdl, stride), cells)
+        base = x * n2 * LANES
+        cm = vsub(vmul(vfloat(vgather(cf, base, idx)), vun), vkr)  # _match_cost
+        c0 = vsub(vmul(vfloat(vgather(cf, base + LANES, idx)), vun), vkr)
+        cp = vsub(vmul(vfloat(vgather(cf, base + 2 * LANES, idx)), vun), vkr)
+        # as the scalar code: den, the quotient and the sum in float64, rounded once to float32
+        den = vadd(vsub(vdouble(cm), vadd(vdouble(c0), vdouble(c0))), vdouble(cp))
+        inside = vand(vand(vgt(bdl, zero), vlt(bdl, top_index)), vle(vadd(bdl, vfill(d0 + 1, pf)), vfill(x, pf)))
+        sp = vand(vand(inside, vgt(den, dzero)), refine)
+        off = vmin(vmax(vdiv(vdouble(vmul(half, vsub(cm, cp))), vwhere(sp, den, done)), dminus_half), dhalf)
+        whole = vdouble(vadd(bdl, vfill(d0, pf)))
+        vstore(df, x * LANES, vfloat(vwhere(sp, vadd(whole, off), whole)))
+        vstore(mf, x * LANES, vfloat(vwhere(inside, vmax(den, dzero), dzero)))
+        vstore(gf, x * LANES, vwhere(on, on_flags, off_flags))
     _lanes_to_rows(td, tf, tm, row0, disp, flags, marg)
 
 
@@ -670,7 +691,6 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
     endx = np.empty(nl, np.int32)
     pathi = np.empty((w, nl), np.int32)
     fill = np.empty((w, nl), np.int32)
-    last = np.empty(nl, np.int32)
     td = np.empty((w, nl), np.float32)
     tf = np.empty((w, nl), np.uint8)
     tm = np.empty((w, nl), np.float32)
@@ -716,7 +736,7 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
             _forward(cost, un, kr, d0, jb, ks, st, phi, sa, estar, endx)
             if solver == SOLVER_PATH:
                 _backtrack(cost, un, kr, phi, jb, ks, st, estar, endx, pathi)
-                _finish_path(d0, cost, un, kr, pathi, subpixel, row0, disp, flags, marg, fill, last, td, tf, tm)
+                _finish_path(d0, cost, un, kr, pathi, subpixel, row0, disp, flags, marg, fill, td, tf, tm)
             else:
                 _backward_decide(d0, cost, un, kr, phi, estar, jb, ks, st, pa, pb, pc, sa, sb, sc, s, mcol, b,
                                  bd, b2, right_val, right_best, win, best_m, margin)

@@ -1,5 +1,5 @@
-"""Explicit vectors of ``LANES`` float32 or int16 elements for the numba kernels (a numba
-extension: one type and a few intrinsics, pure llvmlite IR).
+"""Explicit vectors of ``LANES`` float32, float64, int16, int32 or uint8 elements for the numba kernels
+(a numba extension: one type and a few intrinsics, pure llvmlite IR).
 
 Why: the DP kernels loop over 16 scanlines (lanes) per step, and over the 64–80 rows of a
 sub-band. LLVM unrolls a 16-trip loop fully and then cannot vectorise the straight-line code (it
@@ -13,8 +13,12 @@ Semantics are those of the scalar code they replace: ``vmin``/``vmax`` are ``a i
 / ``a if a > b else b`` (the kernels' values are never NaN); float32 ``vadd``/``vsub``/``vmul``
 round like float32 scalar arithmetic (every sum in the kernels is exact, so the bits are the
 same); int16 ``vadd``/``vsub`` wrap like the scalar int16 casts (``_dp_kernels.like``) they
-replace. Arrays must be C-contiguous; offsets are in elements, and the caller keeps
-``offset + LANES`` inside the array (no checks: these are the kernels' inner loops).
+replace; int32 ones wrap likewise (no kernel gets near it). Comparisons (``vlt``, ``vgt``,
+``vle``, ``veq``) give a mask, ``vwhere`` selects by it. float64 vectors hold what the scalar
+code computed in double precision (numba widens int·float32 to float64). uint8 vectors are for storing flags:
+loads, stores, ``vfill`` and ``vwhere`` only. Arrays must be C-contiguous; offsets are in
+elements, and the caller keeps ``offset + LANES`` (for ``vgather``, every offset + index)
+inside the array (no checks: these are the kernels' inner loops).
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ LANES = 16  # elements of one vector: the DP kernels' scanlines per block
 
 
 class LaneVectorType(types.Type):
-    """LANES values of one dtype (float32 or int16) held as one LLVM vector."""
+    """LANES values of one dtype (float32, float64, int16, int32, uint8, or boolean: a mask) held
+    as one LLVM vector."""
 
     def __init__(self, dtype):
         self.dtype = dtype
@@ -35,19 +40,29 @@ class LaneVectorType(types.Type):
 
 
 f32v = LaneVectorType(types.float32)
+f64v = LaneVectorType(types.float64)
 i16v = LaneVectorType(types.int16)
-_VECTORS = {types.float32: f32v, types.int16: i16v}
+i32v = LaneVectorType(types.int32)
+u8v = LaneVectorType(types.uint8)
+mask = LaneVectorType(types.boolean)
+_VECTORS = {types.float32: f32v, types.float64: f64v, types.int16: i16v, types.int32: i32v, types.uint8: u8v}
+_ARITHMETIC = (f32v, f64v, i16v, i32v)  # the vectors with min, max, add, sub, mul and comparisons
 
 
 @register_model(LaneVectorType)
 class _LaneVectorModel(models.PrimitiveModel):
     def __init__(self, dmm, fe_type):
-        element = ir.FloatType() if fe_type.dtype == types.float32 else ir.IntType(16)
+        if fe_type.dtype == types.float32:
+            element = ir.FloatType()
+        elif fe_type.dtype == types.float64:
+            element = ir.DoubleType()
+        else:
+            element = ir.IntType(1 if fe_type.dtype == types.boolean else fe_type.dtype.bitwidth)
         super().__init__(dmm, fe_type, ir.VectorType(element, LANES))
 
 
 def _is_float(vty):
-    return vty.dtype == types.float32
+    return vty.dtype in (types.float32, types.float64)
 
 
 def _lane_array(arr):
@@ -95,17 +110,55 @@ def vstore(typingctx, arr, offset, v):
 
 
 @intrinsic
-def vfloat(typingctx, v):
-    """The float32 vector of v's values (int16 converted exactly; float32 unchanged)."""
-    if not isinstance(v, LaneVectorType):
+def vgather(typingctx, arr, offset, index):
+    """The elements arr.flat[offset + index[l]] for each lane l (index: an int32 vector), a vector
+    of the array's dtype."""
+    vty = _lane_array(arr)
+    if vty is None or not isinstance(offset, types.Integer) or index != i32v:
         return None
 
     def codegen(context, builder, sig, args):
-        if _is_float(v):
-            return args[0]
-        return builder.sitofp(args[0], context.get_value_type(f32v))
+        arrty, offty, _ = sig.args
+        ary = context.make_array(arrty)(context, builder, args[0])
+        base = builder.gep(ary.data, [context.cast(builder, args[1], offty, types.intp)])
+        out = ir.Constant(context.get_value_type(vty), ir.Undefined)
+        for lane in range(LANES):
+            k = ir.Constant(ir.IntType(32), lane)
+            i = builder.sext(builder.extract_element(args[2], k), ir.IntType(64))
+            out = builder.insert_element(out, builder.load(builder.gep(base, [i])), k)
+        return out
 
-    return f32v(v), codegen
+    return vty(arr, offset, index), codegen
+
+
+@intrinsic
+def vfloat(typingctx, v):
+    """The float32 vector of v's values (int16 and int32 converted: exactly below 2^24; float64
+    rounded to nearest; float32 unchanged)."""
+    return _convert(v, f32v)
+
+
+@intrinsic
+def vdouble(typingctx, v):
+    """The float64 vector of v's values (exact)."""
+    return _convert(v, f64v)
+
+
+def _convert(v, to):
+    if v not in _ARITHMETIC:
+        return None
+
+    def codegen(context, builder, sig, args):
+        target = context.get_value_type(to)
+        if v == to:
+            return args[0]
+        if not _is_float(v):
+            return builder.sitofp(args[0], target)
+        if v == f32v:
+            return builder.fpext(args[0], target)
+        return builder.fptrunc(args[0], target)
+
+    return to(v), codegen
 
 
 @intrinsic
@@ -125,9 +178,36 @@ def vsplat(typingctx, x):
 
 
 @intrinsic
+def vfill(typingctx, x, arr):
+    """A vector of LANES copies of the scalar x in the dtype of the array ``arr``."""
+    vty = _lane_array(arr)
+    if vty is None or not isinstance(x, (types.Float, types.Integer)):
+        return None
+
+    def codegen(context, builder, sig, args):
+        s = context.cast(builder, args[0], sig.args[0], vty.dtype)
+        vt = context.get_value_type(vty)
+        undef = ir.Constant(vt, ir.Undefined)
+        one = builder.insert_element(undef, s, ir.Constant(ir.IntType(32), 0))
+        return builder.shuffle_vector(one, undef, ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+
+    return vty(x, arr), codegen
+
+
+@intrinsic
+def viota(typingctx):
+    """The int32 vector 0, 1, ..., LANES − 1 (each lane's own index)."""
+
+    def codegen(context, builder, sig, args):
+        return ir.Constant(context.get_value_type(i32v), list(range(LANES)))
+
+    return i32v(), codegen
+
+
+@intrinsic
 def vzero(typingctx, v):
     """A vector of zeros of v's type."""
-    if not isinstance(v, LaneVectorType):
+    if v not in _ARITHMETIC:
         return None
 
     def codegen(context, builder, sig, args):
@@ -137,18 +217,19 @@ def vzero(typingctx, v):
     return v(v), codegen
 
 
-def _binary(name, float_op, int_op):
-    """An elementwise intrinsic of two vectors of one type."""
+def _binary(name, float_op, int_op, result=None):
+    """An elementwise intrinsic of two vectors of one arithmetic type; its result has their
+    type, or ``result``."""
 
     def typer(typingctx, a, b):
-        if not (isinstance(a, LaneVectorType) and a == b):
+        if not (a in _ARITHMETIC and a == b) or (int_op is None and not _is_float(a)):
             return None
 
         def codegen(context, builder, sig, args):
             op = float_op if _is_float(a) else int_op
             return op(builder, args[0], args[1])
 
-        return a(a, b), codegen
+        return (result or a)(a, b), codegen
 
     typer.__name__ = name
     return intrinsic(typer)
@@ -174,6 +255,47 @@ vsub = _binary("vsub", lambda b, x, y: b.fsub(x, y), lambda b, x, y: b.sub(x, y)
 vsub.__doc__ = "Elementwise a - b (int16 wraps)."
 vmul = _binary("vmul", lambda b, x, y: b.fmul(x, y), lambda b, x, y: b.mul(x, y))
 vmul.__doc__ = "Elementwise a * b (int16 wraps)."
+vdiv = _binary("vdiv", lambda b, x, y: b.fdiv(x, y), None)
+vdiv.__doc__ = "Elementwise a / b (floats only)."
+
+
+def _compare(name, pred):
+    return _binary(name, lambda b, x, y: b.fcmp_ordered(pred, x, y), lambda b, x, y: b.icmp_signed(pred, x, y),
+                   result=mask)
+
+
+vlt = _compare("vlt", "<")
+vlt.__doc__ = "The mask a < b."
+vgt = _compare("vgt", ">")
+vgt.__doc__ = "The mask a > b."
+vle = _compare("vle", "<=")
+vle.__doc__ = "The mask a <= b."
+veq = _compare("veq", "==")
+veq.__doc__ = "The mask a == b."
+
+
+@intrinsic
+def vand(typingctx, a, b):
+    """The mask a and b."""
+    if not (a == mask and b == mask):
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.and_(args[0], args[1])
+
+    return mask(a, b), codegen
+
+
+@intrinsic
+def vwhere(typingctx, m, a, b):
+    """Elementwise a where the mask m is set, else b (vectors of one type)."""
+    if not (m == mask and isinstance(a, LaneVectorType) and a == b and a != mask):
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.select(args[0], args[1], args[2])
+
+    return a(m, a, b), codegen
 
 
 @intrinsic

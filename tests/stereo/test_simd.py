@@ -7,7 +7,8 @@ import pytest
 from numba import njit
 from numba.core.errors import TypingError
 
-from casnav.stereo._simd import LANES, vadd, vfloat, vlane, vload, vmax, vmin, vmul, vsplat, vstore, vsub, vzero
+from casnav.stereo._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vlane, vle,
+                                 vload, vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
 
 
 @njit
@@ -131,3 +132,72 @@ def test_arrays_that_are_not_c_contiguous_float32_or_int16_or_of_another_dtype_a
         _round_trip(np.zeros(LANES, np.float32), 0, np.zeros(LANES, np.int16), 0)  # dtypes must match
     with pytest.raises(TypingError):
         _int_ops(np.zeros(LANES, np.int16), np.zeros(LANES, np.float32), np.zeros(6 * LANES, np.int16))
+
+
+@njit
+def _gather(src, off, idx_arr, out):
+    vstore(out, 0, vgather(src, off, vload(idx_arr, 0)))
+
+
+@njit
+def _masks(a, b, out_f, out_u8):
+    va, vb = vload(a, 0), vload(b, 0)
+    lt, gt, le, eq = vlt(va, vb), vgt(va, vb), vle(va, vb), veq(va, vb)
+    one, zero = vfill(1, a), vzero(va)
+    vstore(out_f, 0 * LANES, vfloat(vwhere(lt, one, zero)))
+    vstore(out_f, 1 * LANES, vfloat(vwhere(gt, one, zero)))
+    vstore(out_f, 2 * LANES, vfloat(vwhere(le, one, zero)))
+    vstore(out_f, 3 * LANES, vfloat(vwhere(eq, one, zero)))
+    vstore(out_f, 4 * LANES, vfloat(vwhere(vand(le, vgt(va, zero)), one, zero)))
+    vstore(out_f, 5 * LANES, vfloat(viota()))
+    vstore(out_u8, 0, vwhere(lt, vfill(7, out_u8), vfill(250, out_u8)))
+
+
+@njit
+def _doubles(a, b, out32, out64):
+    va, vb = vdouble(vload(a, 0)), vdouble(vload(b, 0))
+    q = vdiv(va, vb)
+    vstore(out64, 0, q)
+    vstore(out32, 0, vfloat(q))  # rounded once, to nearest
+    vstore(out32, LANES, vdiv(vload(a, 0), vload(b, 0)))
+
+
+def test_gather_reads_each_lanes_own_element():
+    src = (np.arange(100) * 3 - 50).astype(np.int16)
+    idx = np.array([0, 5, 5, 1, 60, 2, 3, 9, 10, 11, 70, 0, 4, 8, 16, 7], np.int32)[:LANES]
+    out = np.empty(LANES, np.int16)
+    _gather(src, 20, idx, out)
+    assert np.array_equal(out, src[20 + idx])
+    fsrc = np.linspace(-1, 1, 100).astype(np.float32)
+    fout = np.empty(LANES, np.float32)
+    _gather(fsrc, 3, idx, fout)
+    assert np.array_equal(fout, fsrc[3 + idx])
+
+
+def test_comparisons_masks_and_selection_match_numpy():
+    rng = np.random.default_rng(4)
+    a = rng.integers(-5, 5, LANES).astype(np.int32)
+    b = rng.integers(-5, 5, LANES).astype(np.int32)
+    out = np.empty(6 * LANES, np.float32)
+    flags = np.empty(LANES, np.uint8)
+    _masks(a, b, out, flags)
+    assert np.array_equal(out[:LANES], (a < b).astype(np.float32))
+    assert np.array_equal(out[LANES:2 * LANES], (a > b).astype(np.float32))
+    assert np.array_equal(out[2 * LANES:3 * LANES], (a <= b).astype(np.float32))
+    assert np.array_equal(out[3 * LANES:4 * LANES], (a == b).astype(np.float32))
+    assert np.array_equal(out[4 * LANES:5 * LANES], ((a <= b) & (a > 0)).astype(np.float32))
+    assert np.array_equal(out[5 * LANES:], np.arange(LANES, dtype=np.float32))
+    assert np.array_equal(flags, np.where(a < b, 7, 250).astype(np.uint8))
+
+
+def test_float64_lanes_divide_exactly_and_round_once_to_float32():
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=LANES).astype(np.float32)
+    b = rng.normal(size=LANES).astype(np.float32) + 3
+    out32 = np.empty(2 * LANES, np.float32)
+    out64 = np.empty(LANES, np.float64)
+    _doubles(a, b, out32, out64)
+    q = a.astype(np.float64) / b.astype(np.float64)
+    assert np.array_equal(out64, q)
+    assert np.array_equal(out32[:LANES], q.astype(np.float32))
+    assert np.array_equal(out32[LANES:], a / b)  # float32 division, IEEE-rounded
