@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from casnav.stereo._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vlane, vle, vload,
+from casnav.stereo._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vle, vload,
                                  vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
 
 # LANES (casnav.stereo._simd): scanlines per block, the innermost axis, one float32 vector
@@ -318,9 +318,8 @@ def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, diag, estar, endx):
     for d in range(n2):
         c = vsub(vmul(vfloat(vload(cf, d * LANES)), vun), vkr)  # _match_cost
         vstore(pf, d * LANES, vmin(c, inf) if 1 <= d <= top else inf)
-    for l in range(LANES):
-        estar[l] = INF
-        endx[l] = 0
+    es = inf  # E* so far, and where its sequence ends
+    ex = vfill(0, endx)
     for x in range(1, w):
         top = _valid_disparities(x, d0, nd)
         prv = (x - 1) * col
@@ -347,16 +346,17 @@ def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, diag, estar, endx):
             p0 = pm
         vstore(pf, cur, inf)
         vstore(pf, cur + (nd + 1) * LANES, inf)
-        for l in range(LANES):  # run = min_δ phi[x-1]: a sequence may end there (and pay st)
-            e = vlane(run, l) + st
-            if e < estar[l]:
-                estar[l] = e
-                endx[l] = x - 1
+        e = vadd(run, vst)  # run = min_δ phi[x-1]: a sequence may end there (and pay st)
+        better = vlt(e, es)
+        es = vwhere(better, e, es)
+        ex = vwhere(better, vfill(x - 1, endx), ex)
     for d in range(1, nd + 1):  # sequences ending at the last pixel skip nothing
-        for l in range(LANES):
-            if phi[w - 1, d, l] < estar[l]:
-                estar[l] = phi[w - 1, d, l]
-                endx[l] = w - 1
+        e = vload(pf, (w - 1) * col + d * LANES)
+        better = vlt(e, es)
+        es = vwhere(better, e, es)
+        ex = vwhere(better, vfill(w - 1, endx), ex)
+    vstore(estar, 0, es)
+    vstore(endx, 0, ex)
 
 
 @njit(nogil=True, cache=True, fastmath=True)
