@@ -28,6 +28,9 @@ Layout: rows are processed in blocks of ``LANES`` scanlines that form the innerm
 so every step is a vector operation over LANES independent scanlines. Images are given
 transposed, (W, Hq), with ``radius`` replicated rows above and enough below (see
 ``scanline_dp_blocks``).
+
+Note: numba's on-disk cache keys a kernel on its own source file only; after editing
+``_simd.py`` delete ``casnav/stereo/__pycache__/*.nbi`` so these kernels recompile.
 """
 
 from __future__ import annotations
