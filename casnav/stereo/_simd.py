@@ -161,6 +161,14 @@ def _convert(v, to):
     return to(v), codegen
 
 
+def _broadcast(context, builder, value, from_ty, vty):
+    """LANES copies of the scalar ``value`` (numba type from_ty) as a vector of type vty."""
+    s = context.cast(builder, value, from_ty, vty.dtype)
+    undef = ir.Constant(context.get_value_type(vty), ir.Undefined)
+    one = builder.insert_element(undef, s, ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(one, undef, ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+
+
 @intrinsic
 def vsplat(typingctx, x):
     """A float32 vector of LANES copies of the scalar x."""
@@ -168,11 +176,7 @@ def vsplat(typingctx, x):
         return None
 
     def codegen(context, builder, sig, args):
-        s = context.cast(builder, args[0], sig.args[0], types.float32)
-        vt = context.get_value_type(f32v)
-        undef = ir.Constant(vt, ir.Undefined)
-        one = builder.insert_element(undef, s, ir.Constant(ir.IntType(32), 0))
-        return builder.shuffle_vector(one, undef, ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+        return _broadcast(context, builder, args[0], sig.args[0], f32v)
 
     return f32v(x), codegen
 
@@ -185,11 +189,7 @@ def vfill(typingctx, x, arr):
         return None
 
     def codegen(context, builder, sig, args):
-        s = context.cast(builder, args[0], sig.args[0], vty.dtype)
-        vt = context.get_value_type(vty)
-        undef = ir.Constant(vt, ir.Undefined)
-        one = builder.insert_element(undef, s, ir.Constant(ir.IntType(32), 0))
-        return builder.shuffle_vector(one, undef, ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+        return _broadcast(context, builder, args[0], sig.args[0], vty)
 
     return vty(x, arr), codegen
 
