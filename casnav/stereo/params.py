@@ -69,7 +69,12 @@ class DepthParams:
     # solver) or of the aggregated cost to the best disparity more than 1 px away ("path")
     confidence_margin: float = 4.0
     # Coarse-to-fine: a full-range BT-DP at half size bounds the disparities searched by each
-    # block of 16 rows at full size (cost volume and DP shrink with the range)
+    # block of 16 rows at full size (cost volume and DP shrink with the range). (Session 27, the
+    # full range instead, at 320x240: the depth stage of a replay 14.2-14.7 -> 19.7-19.9 ms;
+    # eval F1 / nearest hit / false alarms per min 0.836 / 0.728 / 6.4 -> 0.842 / 0.739 / 5.4 on
+    # seeds 101+102, 0.852 / 0.724 / 3.2 -> 0.855 / 0.729 / 3.2 on 201+202, approaching accuracy
+    # 0.965 -> 0.956 and 0.998 -> 0.998, static scenes still without false alarms: not kept,
+    # a small gain for 1.37x the depth time)
     coarse_to_fine: bool = True
     coarse_margin_px: int = 2  # the block's range is the robust coarse min/max (full-size px) +- this
     coarse_row_margin_px: int = 4  # coarse rows this far above/below a block also count, px
