@@ -76,7 +76,14 @@ class DepthParams:
     # 0.965 -> 0.956 and 0.998 -> 0.998, static scenes still without false alarms: not kept,
     # a small gain for 1.37x the depth time)
     coarse_to_fine: bool = True
-    coarse_margin_px: int = 2  # the block's range is the robust coarse min/max (full-size px) +- this
+    # the block's range is the robust coarse min/max (full-size px) +- this. (Session 27, 4
+    # instead: F1 / nearest hit / false alarms per min at 320x240 0.836 / 0.728 / 6.4 -> 0.841 /
+    # 0.739 / 5.4 (seeds 101+102), 0.852 / 0.724 / 3.2 -> 0.855 / 0.729 / 3.2 (201+202); at
+    # 640x400 0.900 / 0.841 / 10.7 -> 0.900 / 0.830 / 9.6 and 0.931 / 0.864 / 3.2 -> 0.936 /
+    # 0.870 / 0.0; approaching accuracy 0.965 -> 0.956 at 320x240 101+102; Middlebury bad-2
+    # mixed (Motorcycle 7.69 -> 7.83 / 7.75 -> 7.81 %, Cones@640 10.13 -> 9.95 %); the depth
+    # stage of a replay 15.6-15.9 -> 17.3-18.7 ms: not kept, small and mixed for 1.14x the time)
+    coarse_margin_px: int = 2
     coarse_row_margin_px: int = 4  # coarse rows this far above/below a block also count, px
     # narrower images search the full range (the coarse pass itself recurses down to this), px
     coarse_min_width_px: int = 240
