@@ -1,22 +1,23 @@
-"""Explicit vectors of ``LANES`` float32, float64, int16, int32 or uint8 elements for the numba kernels
-(a numba extension: one type and a few intrinsics, pure llvmlite IR).
+"""Explicit vectors of ``LANES`` float32, float64, int16, int32 or uint8 elements for the
+numba kernels (a numba extension: one type and a few intrinsics, pure llvmlite IR).
 
 Why: the DP kernels loop over 16 scanlines (lanes) per step, and over the 64–80 rows of a
 sub-band. LLVM unrolls a 16-trip loop fully and then cannot vectorise the straight-line code (it
 cannot prove that the loads of one row and the stores of the next do not overlap); a loop of
 runtime length skips its vector body when it is shorter than that body (32 float32 or 64 int16
 elements per trip) and runs the rest element by element. One (column, disparity) step of the
-forward pass cost ~85 cycles instead of ~10 that way. A vector value lives in registers; loads
-and stores name their array and flat element offset, so no aliasing question arises.
+forward pass cost 85–175 cycles that way, about 30 on these vectors. A vector value lives in
+registers; loads and stores name their array and flat element offset, so no aliasing question
+arises.
 
 Semantics are those of the scalar code they replace: ``vmin``/``vmax`` are ``a if a < b else b``
 / ``a if a > b else b`` (the kernels' values are never NaN); float32 ``vadd``/``vsub``/``vmul``
 round like float32 scalar arithmetic (every sum in the kernels is exact, so the bits are the
 same); int16 ``vadd``/``vsub`` wrap like the scalar int16 casts (``_dp_kernels.like``) they
-replace; int32 ones wrap likewise (no kernel gets near it). Comparisons (``vlt``, ``vgt``,
-``vle``, ``veq``) give a mask, ``vwhere`` selects by it. float64 vectors hold what the scalar
-code computed in double precision (numba widens int·float32 to float64). uint8 vectors are for storing flags:
-loads, stores, ``vfill`` and ``vwhere`` only. Arrays must be C-contiguous; offsets are in
+replace; int32 ones wrap likewise (no kernel gets near it). float64 vectors hold what the scalar
+code computed in double precision (numba widens int·float32 to float64). Comparisons (``vlt``,
+``vgt``, ``vle``, ``veq``) give a mask, ``vwhere`` selects by it. uint8 vectors are for storing
+flags: loads, stores, ``vfill`` and ``vwhere`` only. Arrays must be C-contiguous; offsets are in
 elements, and the caller keeps ``offset + LANES`` (for ``vgather``, every offset + index)
 inside the array (no checks: these are the kernels' inner loops).
 """
@@ -66,7 +67,8 @@ def _is_float(vty):
 
 
 def _lane_array(arr):
-    """The vector type of a C-contiguous float32/int16 array's elements, or None."""
+    """The vector type of a C-contiguous array's elements (float32, float64, int16, int32 or
+    uint8), or None."""
     if isinstance(arr, types.Array) and arr.layout == "C":
         return _VECTORS.get(arr.dtype)
     return None
@@ -124,7 +126,7 @@ def vgather(typingctx, arr, offset, index):
         out = ir.Constant(context.get_value_type(vty), ir.Undefined)
         for lane in range(LANES):
             k = ir.Constant(ir.IntType(32), lane)
-            i = builder.sext(builder.extract_element(args[2], k), ir.IntType(64))
+            i = builder.sext(builder.extract_element(args[2], k), context.get_value_type(types.intp))
             out = builder.insert_element(out, builder.load(builder.gep(base, [i])), k)
         return out
 
