@@ -6,7 +6,7 @@ sub-band. LLVM unrolls a 16-trip loop fully and then cannot vectorise the straig
 cannot prove that the loads of one row and the stores of the next do not overlap); a loop of
 runtime length skips its vector body when it is shorter than that body (32 float32 or 64 int16
 elements per trip) and runs the rest element by element. One (column, disparity) step of the
-forward pass cost 85–175 cycles that way, about 30 on these vectors. A vector value lives in
+forward pass cost 75–175 cycles that way, about 30 on these vectors. A vector value lives in
 registers; loads and stores name their array and flat element offset, so no aliasing question
 arises.
 
