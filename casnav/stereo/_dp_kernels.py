@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from casnav.stereo._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vle, vload,
+from casnav.stereo._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vle, vlike, vload,
                                  vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
 
 # LANES (casnav.stereo._simd): scanlines per block, the innermost axis, one float32 vector
@@ -363,114 +363,145 @@ def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, diag, estar, endx):
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _decide_column(x, d0, cost, unit, kappa_r, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win,
-                   best_m, margin):
-    """Min-marginals of column x relative to E* (exact float32 while |φ|, |ψ′| < 2^23); per
-    lane: winner, best, margin to the best |δ − δ*| > 1; the right image's running winners
-    (ties: largest δ, since x runs backwards). Disparities relative to d0 (δ = d0 + index);
-    a column with no disparity (x < d0) gets winner 0, best and margin INF."""
+def _decide_column(x, d0, cost, unit, kappa_r, phi, cur, es, mcol, right_val, right_best, win, best_m, margin):
+    """Min-marginals of column x relative to E* (``es``, a lane vector; exact float32 while |φ|,
+    |ψ′| < 2^23); per lane: winner, best, margin to the best |δ − δ*| > 1; the right image's
+    running winners (ties: largest δ, since x runs backwards). Disparities relative to d0
+    (δ = d0 + index); a column with no disparity (x < d0) gets winner 0, best and margin INF.
+    Lane vectors (``_simd``); mcol (nd, LANES) float32 scratch."""
     n2 = cost.shape[1]
-    nl = cost.shape[2]
     nd = n2 - 2
+    col = n2 * LANES
     top = _valid_disparities(x, d0, nd)
+    cf = cost.reshape(-1)
+    pf = phi.reshape(-1)
+    cu = cur.reshape(-1)
+    mf = mcol.reshape(-1)
+    rvf = right_val.reshape(-1)
+    rbf = right_best.reshape(-1)
+    wf = win.reshape(-1)
+    inf = vsplat(INF)
+    vun = vsplat(unit)
+    vkr = vsplat(kappa_r)
+    best = inf
+    at = vfill(0, wf)
     for d in range(top):
-        for l in range(nl):
-            mcol[d, l] = (phi[x, d + 1, l] - estar[l]) + (cur[d + 1, l] - _match_cost(cost[x, d + 1, l], unit, kappa_r))
-    for l in range(nl):
-        b[l] = INF
-        bd[l] = 0
-        b2[l] = INF
+        c = vsub(vmul(vfloat(vload(cf, x * col + (d + 1) * LANES)), vun), vkr)  # _match_cost
+        m = vadd(vsub(vload(pf, x * col + (d + 1) * LANES), es), vsub(vload(cu, (d + 1) * LANES), c))
+        vstore(mf, d * LANES, m)
+        lower = vlt(m, best)
+        best = vwhere(lower, m, best)
+        at = vwhere(lower, vfill(d, wf), at)
+        y = (x - d0 - d) * LANES
+        rv = vload(rvf, y)
+        lower = vlt(m, rv)
+        vstore(rvf, y, vwhere(lower, m, rv))
+        vstore(rbf, y, vwhere(lower, vfill(d, rbf), vload(rbf, y)))
+    second = inf
+    lo = vsub(at, vfill(1, wf))
+    hi = vadd(at, vfill(1, wf))
     for d in range(top):
-        y = x - d0 - d
-        for l in range(nl):
-            m = mcol[d, l]
-            if m < b[l]:
-                b[l] = m
-                bd[l] = d
-            if m < right_val[y, l]:
-                right_val[y, l] = m
-                right_best[y, l] = d
-    for d in range(top):
-        for l in range(nl):
-            if d < bd[l] - 1 or d > bd[l] + 1:
-                b2[l] = min(b2[l], mcol[d, l])
-    for l in range(nl):
-        win[x, l] = bd[l]
-        best_m[x, l] = b[l]
-        margin[x, l] = b2[l] - b[l] if top > 0 else INF
+        dv = vfill(d, wf)
+        near = vand(vle(lo, dv), vle(dv, hi))
+        second = vwhere(near, second, vmin(second, vload(mf, d * LANES)))
+    vstore(wf, x * LANES, at)
+    vstore(best_m.reshape(-1), x * LANES, best)
+    vstore(margin.reshape(-1), x * LANES, vsub(second, best) if top > 0 else inf)
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def _backward_decide(d0, cost, unit, kappa_r, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, pref, diag_a, diag_b,
-                     s, mcol, b, bd, b2, right_val, right_best, win, best_m, margin):
-    """Backward recurrence ψ′ (kept for three columns only) fused with the per-column decision."""
+def _backward_decide(d0, cost, unit, kappa_r, phi, estar, jump, ks, en, ps_a, ps_b, ps_c, diag, mcol, right_val,
+                     right_best, win, best_m, margin):
+    """Backward recurrence ψ′ (kept for three columns only: ps_a, ps_b, ps_c, (nd+2, LANES)
+    float32) fused with the per-column decision (``_decide_column``). Each column is one pass
+    over δ, ascending, on lane vectors: the right occlusion's running minimum of the next
+    column over δ′ < δ in registers, the left occlusion's diagonal minimum (diag, (nd+2, LANES)
+    float32 scratch) updated in place (δ + 1 still holds the previous column's)."""
     w, n2, nl = cost.shape
     nd = n2 - 2
-    diag_a[:] = INF
-    diag_b[:] = INF
-    pref[:] = INF
-    for x in range(w):
-        for l in range(nl):
-            right_val[x, l] = INF
-            right_best[x, l] = 0
-    cur = ps_a
-    nxt = ps_b
-    nn = ps_c
+    col = n2 * LANES
+    cf = cost.reshape(-1)
+    jf = jump.reshape(-1)
+    dg = diag.reshape(-1)
+    rvf = right_val.reshape(-1)
+    rbf = right_best.reshape(-1)
+    inf = vsplat(INF)
+    vun = vsplat(unit)
+    vkr = vsplat(kappa_r)
+    vks = vsplat(ks)
+    ven = vsplat(en)
+    es = vload(estar, 0)
+    for j in range(col):
+        dg[j] = INF
+    for j in range(w * LANES):
+        rvf[j] = INF
+        rbf[j] = 0
+    cur = ps_a.reshape(-1)
+    nxt = ps_b.reshape(-1)
+    nn = ps_c.reshape(-1)
     top = _valid_disparities(w - 1, d0, nd)
     for d in range(n2):
-        for l in range(nl):
-            cur[d, l] = min(_match_cost(cost[w - 1, d, l], unit, kappa_r), INF) if 1 <= d <= top else INF
-    _decide_column(w - 1, d0, cost, unit, kappa_r, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win,
-                   best_m, margin)
+        c = vsub(vmul(vfloat(vload(cf, (w - 1) * col + d * LANES)), vun), vkr)  # _match_cost
+        vstore(cur, d * LANES, vmin(c, inf) if 1 <= d <= top else inf)
+    _decide_column(w - 1, d0, cost, unit, kappa_r, phi, ps_a, es, mcol, right_val, right_best, win, best_m, margin)
     for x in range(w - 2, -1, -1):
         nn, nxt, cur = nxt, cur, nn
-        for l in range(nl):
-            s[l] = INF
-        for d in range(1, nd + 1):  # right occlusion: min over δ' < δ of the next column
-            for l in range(nl):
-                pref[d, l] = s[l]
-                s[l] = min(s[l], nxt[d, l])
-        if x < w - 2:  # left occlusion: diag[δ] = min_{k≥1} jump[x+1+k] + psip[x+1+k, δ+k]
-            q = jump[x + 2]
-            for d in range(1, nd):
-                for l in range(nl):
-                    diag_b[d, l] = min(nn[d + 1, l] + q[l], diag_a[d + 1, l])
-            diag_a, diag_b = diag_b, diag_a
-        c = cost[x]
-        p = jump[x + 1]
         top = _valid_disparities(x, d0, nd)
-        for d in range(1, top + 1):
-            for l in range(nl):
-                best = min(min(nxt[d, l], min(nxt[d - 1, l], nxt[d + 1, l]) + ks),
-                           min(min(pref[d, l] + p[l], diag_a[d, l]), en))
-                cur[d, l] = min(best + _match_cost(c[d, l], unit, kappa_r), INF)
-        for d in range(top + 1, nd + 1):
-            for l in range(nl):
-                cur[d, l] = INF
-        for l in range(nl):
-            cur[0, l] = INF
-            cur[nd + 1, l] = INF
-        _decide_column(x, d0, cost, unit, kappa_r, phi, cur, estar, mcol, b, bd, b2, right_val, right_best, win,
-                       best_m, margin)
+        p = vload(jf, (x + 1) * LANES)
+        q = vload(jf, (x + 2) * LANES) if x < w - 2 else inf
+        run = inf  # min of psi'[x+1, δ'] over δ' < δ (right occlusion)
+        pm = vload(nxt, 0)  # psi'[x+1, δ-1]
+        p0 = vload(nxt, LANES)  # psi'[x+1, δ]
+        for d in range(1, nd + 1):
+            pq = vload(nxt, (d + 1) * LANES)  # psi'[x+1, δ+1]
+            pref = run
+            run = vmin(run, p0)
+            if x < w - 2 and d < nd:  # left occlusion: diag[δ] = min_{k≥1} jump[x+1+k] + psi'[x+1+k, δ+k]
+                g = vmin(vadd(vload(nn, (d + 1) * LANES), q), vload(dg, (d + 1) * LANES))
+                vstore(dg, d * LANES, g)
+            else:
+                g = vload(dg, d * LANES)
+            if d <= top:
+                best = vmin(vmin(p0, vadd(vmin(pm, pq), vks)), vmin(vmin(vadd(pref, p), g), ven))
+                c = vsub(vmul(vfloat(vload(cf, x * col + d * LANES)), vun), vkr)  # _match_cost
+                vstore(cur, d * LANES, vmin(vadd(best, c), inf))
+            else:
+                vstore(cur, d * LANES, inf)
+            pm = p0
+            p0 = pq
+        vstore(cur, 0, inf)
+        vstore(cur, (nd + 1) * LANES, inf)
+        _decide_column(x, d0, cost, unit, kappa_r, phi, cur.reshape((n2, LANES)), es, mcol, right_val, right_best,
+                       win, best_m, margin)
 
 
 @njit(nogil=True, cache=True, fastmath=True, inline="always")
-def _parabola(cx, unit, kappa_r, l, bdl, d0, x, subpixel):
-    """(disparity px (float32), curvature c(δ−1) − 2c(δ) + c(δ+1), whether it is defined) of the
-    match index bdl (δ = d0 + bdl, 0 <= bdl < nd) of lane l at column x; cx: the column of the
-    cost volume (nd + 2, LANES; cells by ``_match_cost``). With ``subpixel`` the disparity is
-    refined by the parabola through the three costs where the curvature is defined and positive
-    (where it is not, the values read are not used: they may be cells the volume leaves unset)."""
-    nd = cx.shape[0] - 2
-    half = np.float32(0.5)
-    cm = _match_cost(cx[bdl, l], unit, kappa_r)
-    c0 = _match_cost(cx[bdl + 1, l], unit, kappa_r)
-    cp = _match_cost(cx[bdl + 2, l], unit, kappa_r)
-    den = cm - 2 * c0 + cp
-    inside = bdl > 0 and bdl < nd - 1 and d0 + bdl + 1 <= x
-    sp = subpixel and inside and den > 0
-    off = min(max(half * (cm - cp) / (den if sp else np.float32(1)), -half), half)
-    return (np.float32(d0 + bdl + off) if sp else np.float32(d0 + bdl)), den, inside
+def _parabola(cf, base, bdl, d0, x, nd, refine, unit, kappa_r):
+    """(disparity px (float32 vector), curvature c(δ−1) − 2c(δ) + c(δ+1) (float64 vector), mask of
+    the lanes where it is defined) of the match indices bdl (int32 vector, δ = d0 + bdl,
+    0 <= bdl < nd) at column x; cf: the flat cost volume, base: the flat offset of column x
+    (cells by ``_match_cost``, gathered from each lane's own disparity). With ``refine`` (a
+    mask: all lanes or none) the disparity is refined by the parabola through the three costs
+    where the curvature is defined and positive (where it is not, the values read are not used:
+    they may be cells the volume leaves unset). As the scalar code did: the curvature, the
+    quotient and the sum in float64, rounded once to float32."""
+    zero = vzero(bdl)
+    idx = vadd(vmul(bdl, vlike(LANES, bdl)), viota())
+    vun = vsplat(unit)
+    vkr = vsplat(kappa_r)
+    cm = vsub(vmul(vfloat(vgather(cf, base, idx)), vun), vkr)  # _match_cost
+    c0 = vsub(vmul(vfloat(vgather(cf, base + LANES, idx)), vun), vkr)
+    cp = vsub(vmul(vfloat(vgather(cf, base + 2 * LANES, idx)), vun), vkr)
+    dzero = vdouble(vsplat(0.0))
+    half = vsplat(0.5)
+    den = vadd(vsub(vdouble(cm), vadd(vdouble(c0), vdouble(c0))), vdouble(cp))
+    inside = vand(vand(vgt(bdl, zero), vlt(bdl, vlike(nd - 1, bdl))),
+                  vle(vadd(bdl, vlike(d0 + 1, bdl)), vlike(x, bdl)))
+    sp = vand(vand(inside, vgt(den, dzero)), refine)
+    off = vmin(vmax(vdiv(vdouble(vmul(half, vsub(cm, cp))), vwhere(sp, den, vdouble(vsplat(1.0)))),
+                    vdouble(vsplat(-0.5))), vdouble(half))
+    whole = vdouble(vadd(bdl, vlike(d0, bdl)))
+    return vfloat(vwhere(sp, vadd(whole, off), whole)), den, inside
 
 
 @njit(nogil=True, cache=True)
@@ -493,22 +524,32 @@ def _lanes_to_rows(td, tf, tm, row0, disp, flags, marg):
 def _finish_block(d0, cost, unit, kappa_r, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp, flags,
                   marg, td, tf):
     """Marginals solver: on-path flags, LR check and subpixel; writes lanes to rows row0.. of the
-    (Hp, W) outputs. Scratch td (W, LANES) float32, tf (W, LANES) uint8: the values are made
-    lane-innermost, then copied into image layout (``_lanes_to_rows``)."""
+    (Hp, W) outputs. Scratch td (W, LANES) float32, tf (W, LANES) uint8: the values are made on
+    lane vectors (``_simd``), then copied into image layout (``_lanes_to_rows``)."""
     w, n2, nl = cost.shape
+    nd = n2 - 2
+    cf = cost.reshape(-1)
+    wf = win.reshape(-1)
+    bf = best_m.reshape(-1)
+    rbf = right_best.reshape(-1)
+    df = td.reshape(-1)
+    gf = tf.reshape(-1)
+    zero = vfill(0, wf)
+    refine = veq(vfill(1 if subpixel else 0, wf), vfill(1, wf))  # all lanes or none
+    fzero = vsplat(0.0)
+    tol = vfill(lr_tol, wf)
+    both = vfill(FLAG_ON_PATH | FLAG_LR_OK, gf)
+    path = vfill(FLAG_ON_PATH, gf)
+    lr = vfill(FLAG_LR_OK, gf)
+    none = vfill(0, gf)
     for x in range(w):
-        cx = cost[x]
-        wr = win[x]
-        br = best_m[x]
-        dr = td[x]
-        fo = tf[x]
-        for l in range(nl):
-            bdl = wr[l]  # (0 <= bdl < nd: the three costs of the parabola exist)
-            f = FLAG_ON_PATH if br[l] == 0 else np.uint8(0)
-            if x >= d0 and abs(right_best[max(x - d0 - bdl, 0), l] - bdl) <= lr_tol:
-                f |= FLAG_LR_OK
-            fo[l] = f
-            dr[l] = _parabola(cx, unit, kappa_r, l, bdl, d0, x, subpixel)[0]
+        bdl = vload(wf, x * LANES)  # (0 <= bdl < nd: the three costs of the parabola exist)
+        on = veq(vload(bf, x * LANES), fzero)
+        right = vgather(rbf, 0, vadd(vmul(vmax(vsub(vfill(x - d0, wf), bdl), zero), vfill(LANES, wf)), viota()))
+        gap = vsub(right, bdl)
+        agree = vand(vle(vmax(gap, vsub(zero, gap)), tol), veq(vfill(1 if x >= d0 else 0, wf), vfill(1, wf)))
+        vstore(gf, x * LANES, vwhere(on, vwhere(agree, both, path), vwhere(agree, lr, none)))
+        vstore(df, x * LANES, _parabola(cf, x * n2 * LANES, bdl, d0, x, nd, refine, unit, kappa_r)[0])
     _lanes_to_rows(td, tf, margin, row0, disp, flags, marg)
 
 
@@ -597,19 +638,10 @@ def _finish_path(d0, cost, unit, kappa_r, pathi, subpixel, row0, disp, flags, ma
         i = vload(pf, x * LANES)
         last = vwhere(vgt(i, zero), i, last)
         vstore(ff, x * LANES, last)
-    cells = viota()  # lane l of the column's cell (δ index k) is at k·LANES + l
-    stride = vfill(LANES, pf)
     refine = veq(vfill(1 if subpixel else 0, pf), one)  # all lanes or none
-    half = vsplat(0.5)
     dzero = vdouble(vsplat(0.0))
-    done = vdouble(vsplat(1.0))
-    dhalf = vdouble(half)
-    dminus_half = vdouble(vsplat(-0.5))
-    vun = vsplat(unit)
-    vkr = vsplat(kappa_r)
     on_flags = vfill(FLAG_ON_PATH | FLAG_LR_OK, gf)
     off_flags = vfill(FLAG_LR_OK, gf)
-    top_index = vfill(nd - 1, pf)
     last = zero
     for x in range(w - 1, -1, -1):  # and to the right: the smaller disparity
         i = vload(pf, x * LANES)
@@ -619,18 +651,8 @@ def _finish_path(d0, cost, unit, kappa_r, pathi, subpixel, row0, disp, flags, ma
         on = vgt(i, zero)
         last = vwhere(on, i, b)
         bdl = vsub(vwhere(on, i, f), one)  # (0 <= bdl < nd: the three costs of the parabola exist)
-        idx = vadd(vmul(bdl, stride), cells)
-        base = x * n2 * LANES
-        cm = vsub(vmul(vfloat(vgather(cf, base, idx)), vun), vkr)  # _match_cost
-        c0 = vsub(vmul(vfloat(vgather(cf, base + LANES, idx)), vun), vkr)
-        cp = vsub(vmul(vfloat(vgather(cf, base + 2 * LANES, idx)), vun), vkr)
-        # as the scalar code: den, the quotient and the sum in float64, rounded once to float32
-        den = vadd(vsub(vdouble(cm), vadd(vdouble(c0), vdouble(c0))), vdouble(cp))
-        inside = vand(vand(vgt(bdl, zero), vlt(bdl, top_index)), vle(vadd(bdl, vfill(d0 + 1, pf)), vfill(x, pf)))
-        sp = vand(vand(inside, vgt(den, dzero)), refine)
-        off = vmin(vmax(vdiv(vdouble(vmul(half, vsub(cm, cp))), vwhere(sp, den, done)), dminus_half), dhalf)
-        whole = vdouble(vadd(bdl, vfill(d0, pf)))
-        vstore(df, x * LANES, vfloat(vwhere(sp, vadd(whole, off), whole)))
+        v, den, inside = _parabola(cf, x * n2 * LANES, bdl, d0, x, nd, refine, unit, kappa_r)
+        vstore(df, x * LANES, v)
         vstore(mf, x * LANES, vfloat(vwhere(inside, vmax(den, dzero), dzero)))
         vstore(gf, x * LANES, vwhere(on, on_flags, off_flags))
     _lanes_to_rows(td, tf, tm, row0, disp, flags, marg)
@@ -688,7 +710,7 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
     raw = np.empty(-(-(sub * nl + 2 * radius) // nl) * nl, l2.dtype)
     vol_f = vol_work[:sub * w * (ndm + 2) * nl]
     phi_f = work[:w * (ndm + 2) * nl]
-    col_f = np.empty((6, (ndm + 2) * nl), np.float32)
+    col_f = np.empty((4, (ndm + 2) * nl), np.float32)
     mcol_f = np.empty(ndm * nl, np.float32)
     estar = np.empty(nl, np.float32)
     endx = np.empty(nl, np.int32)
@@ -698,10 +720,6 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
     tf = np.empty((w, nl), np.uint8)
     tm = np.empty((w, nl), np.float32)
     jb = np.empty((w, nl), np.float32)
-    s = np.empty(nl, np.float32)
-    b = np.empty(nl, np.float32)
-    b2 = np.empty(nl, np.float32)
-    bd = np.empty(nl, np.int32)
     right_val = np.empty((w, nl), np.float32)
     right_best = np.empty((w, nl), np.int32)
     win = np.empty((w, nl), np.int32)
@@ -722,11 +740,9 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
         vol = vol_f[:sub * w * n2 * nl].reshape((sub, w, n2, nl))
         phi = phi_f[:w * n2 * nl].reshape((w, n2, nl))
         sa = col_f[0, :n2 * nl].reshape((n2, nl))
-        sb = col_f[1, :n2 * nl].reshape((n2, nl))
-        sc = col_f[2, :n2 * nl].reshape((n2, nl))
-        pa = col_f[3, :n2 * nl].reshape((n2, nl))
-        pb = col_f[4, :n2 * nl].reshape((n2, nl))
-        pc = col_f[5, :n2 * nl].reshape((n2, nl))
+        pa = col_f[1, :n2 * nl].reshape((n2, nl))
+        pb = col_f[2, :n2 * nl].reshape((n2, nl))
+        pc = col_f[3, :n2 * nl].reshape((n2, nl))
         mcol = mcol_f[:nd * nl].reshape((nd, nl))
         _subband_cost(l2, lmin, lmax, r2, rmin, rmax, s0 * nl, nblk, d0, nd, radius, ring, acc, raw, vol)
         for bi in range(nblk):
@@ -741,8 +757,8 @@ def scanline_dp_blocks(l2, lmin, lmax, r2, rmin, rmax, unit, jump, b0, b1, ndisp
                 _backtrack(cost, un, kr, phi, jb, ks, st, estar, endx, pathi)
                 _finish_path(d0, cost, un, kr, pathi, subpixel, row0, disp, flags, marg, fill, td, tf, tm)
             else:
-                _backward_decide(d0, cost, un, kr, phi, estar, jb, ks, st, pa, pb, pc, sa, sb, sc, s, mcol, b,
-                                 bd, b2, right_val, right_best, win, best_m, margin)
+                _backward_decide(d0, cost, un, kr, phi, estar, jb, ks, st, pa, pb, pc, sa, mcol, right_val,
+                                 right_best, win, best_m, margin)
                 _finish_block(d0, cost, un, kr, win, best_m, margin, right_best, lr_tol, subpixel, row0, disp,
                               flags, marg, td, tf)
         s0 += nblk

@@ -197,6 +197,18 @@ def vfill(typingctx, x, arr):
 
 
 @intrinsic
+def vlike(typingctx, x, v):
+    """A vector of v's type with LANES copies of the scalar x."""
+    if not (isinstance(v, LaneVectorType) and v != mask and isinstance(x, (types.Float, types.Integer))):
+        return None
+
+    def codegen(context, builder, sig, args):
+        return _broadcast(context, builder, args[0], sig.args[0], v)
+
+    return v(x, v), codegen
+
+
+@intrinsic
 def viota(typingctx):
     """The int32 vector 0, 1, ..., LANES − 1 (each lane's own index)."""
 

@@ -8,7 +8,7 @@ from numba import njit
 from numba.core.errors import TypingError
 
 from casnav.stereo._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vlane, vle,
-                                 vload, vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
+                                 vlike, vload, vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
 
 
 @njit
@@ -201,3 +201,19 @@ def test_float64_lanes_divide_exactly_and_round_once_to_float32():
     assert np.array_equal(out64, q)
     assert np.array_equal(out32[:LANES], q.astype(np.float32))
     assert np.array_equal(out32[LANES:], a / b)  # float32 division, IEEE-rounded
+
+
+@njit
+def _like(a, out_i, out_f):
+    v = vload(a, 0)
+    vstore(out_i, 0, vadd(vlike(7, v), v))
+    vstore(out_f, 0, vlike(2.5, vsplat(0.0)))
+
+
+def test_like_broadcasts_a_scalar_in_the_type_of_a_vector():
+    a = np.arange(LANES, dtype=np.int32)
+    out_i = np.empty(LANES, np.int32)
+    out_f = np.empty(LANES, np.float32)
+    _like(a, out_i, out_f)
+    assert np.array_equal(out_i, a + 7)
+    assert np.array_equal(out_f, np.full(LANES, 2.5, np.float32))
