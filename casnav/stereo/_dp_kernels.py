@@ -238,6 +238,13 @@ def _match_cost(v, unit, kappa_r):
     return np.float32(v) * unit - kappa_r
 
 
+@njit(nogil=True, cache=True, fastmath=True, inline="always")
+def _match_costs(cells, unit, kappa_r):
+    """``_match_cost`` of a lane vector of cost-volume cells (as read by ``vload``/``vgather``):
+    unit·v − κ_r, float32 (unit, kappa_r: float32 lane vectors)."""
+    return vsub(vmul(vfloat(cells), unit), kappa_r)
+
+
 @njit(nogil=True, cache=True, fastmath=True)
 def _subband_cost(l2, lmin, lmax, r2, rmin, rmax, j0, nblk, d0, nd, radius, ring, acc, raw, vol):
     """Box-aggregated BT of ``nblk`` consecutive row blocks starting at padded row j0 (= first
@@ -319,7 +326,7 @@ def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, diag, estar, endx):
         dg[j] = INF
     top = _valid_disparities(0, d0, nd)
     for d in range(n2):
-        c = vsub(vmul(vfloat(vload(cf, d * LANES)), vun), vkr)  # _match_cost
+        c = _match_costs(vload(cf, d * LANES), vun, vkr)
         vstore(pf, d * LANES, vmin(c, inf) if 1 <= d <= top else inf)
     es = inf  # E* so far, and where its sequence ends
     ex = vfill(0, endx)
@@ -340,7 +347,7 @@ def _forward(cost, unit, kappa_r, d0, jump, ks, st, phi, diag, estar, endx):
                 vstore(dg, d * LANES, g)
             if d <= top:
                 best = vmin(vmin(p0, vadd(vmin(pm, pq), vks)), vmin(vadd(vmin(run, g), p), vst))
-                c = vsub(vmul(vfloat(vload(cf, cur + d * LANES)), vun), vkr)  # _match_cost
+                c = _match_costs(vload(cf, cur + d * LANES), vun, vkr)
                 vstore(pf, cur + d * LANES, vmin(vadd(best, c), inf))
             else:
                 vstore(pf, cur + d * LANES, inf)
@@ -386,7 +393,7 @@ def _decide_column(x, d0, cost, unit, kappa_r, phi, cur, es, mcol, right_val, ri
     best = inf
     at = vfill(0, wf)
     for d in range(top):
-        c = vsub(vmul(vfloat(vload(cf, x * col + (d + 1) * LANES)), vun), vkr)  # _match_cost
+        c = _match_costs(vload(cf, x * col + (d + 1) * LANES), vun, vkr)
         m = vadd(vsub(vload(pf, x * col + (d + 1) * LANES), es), vsub(vload(cu, (d + 1) * LANES), c))
         vstore(mf, d * LANES, m)
         lower = vlt(m, best)
@@ -441,7 +448,7 @@ def _backward_decide(d0, cost, unit, kappa_r, phi, estar, jump, ks, en, ps_a, ps
     nn = ps_c.reshape(-1)
     top = _valid_disparities(w - 1, d0, nd)
     for d in range(n2):
-        c = vsub(vmul(vfloat(vload(cf, (w - 1) * col + d * LANES)), vun), vkr)  # _match_cost
+        c = _match_costs(vload(cf, (w - 1) * col + d * LANES), vun, vkr)
         vstore(cur, d * LANES, vmin(c, inf) if 1 <= d <= top else inf)
     _decide_column(w - 1, d0, cost, unit, kappa_r, phi, ps_a, es, mcol, right_val, right_best, win, best_m, margin)
     for x in range(w - 2, -1, -1):
@@ -463,7 +470,7 @@ def _backward_decide(d0, cost, unit, kappa_r, phi, estar, jump, ks, en, ps_a, ps
                 g = vload(dg, d * LANES)
             if d <= top:
                 best = vmin(vmin(p0, vadd(vmin(pm, pq), vks)), vmin(vmin(vadd(pref, p), g), ven))
-                c = vsub(vmul(vfloat(vload(cf, x * col + d * LANES)), vun), vkr)  # _match_cost
+                c = _match_costs(vload(cf, x * col + d * LANES), vun, vkr)
                 vstore(cur, d * LANES, vmin(vadd(best, c), inf))
             else:
                 vstore(cur, d * LANES, inf)
@@ -489,9 +496,9 @@ def _parabola(cf, base, bdl, d0, x, nd, refine, unit, kappa_r):
     idx = vadd(vmul(bdl, vlike(LANES, bdl)), viota())
     vun = vsplat(unit)
     vkr = vsplat(kappa_r)
-    cm = vsub(vmul(vfloat(vgather(cf, base, idx)), vun), vkr)  # _match_cost
-    c0 = vsub(vmul(vfloat(vgather(cf, base + LANES, idx)), vun), vkr)
-    cp = vsub(vmul(vfloat(vgather(cf, base + 2 * LANES, idx)), vun), vkr)
+    cm = _match_costs(vgather(cf, base, idx), vun, vkr)
+    c0 = _match_costs(vgather(cf, base + LANES, idx), vun, vkr)
+    cp = _match_costs(vgather(cf, base + 2 * LANES, idx), vun, vkr)
     dzero = vdouble(vsplat(0.0))
     half = vsplat(0.5)
     den = vadd(vsub(vdouble(cm), vadd(vdouble(c0), vdouble(c0))), vdouble(cp))
