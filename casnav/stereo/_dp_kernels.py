@@ -1,5 +1,5 @@
 """numba kernels of the Birchfield–Tomasi scanline dynamic programme (pure: numpy, numba, math and
-the lane vectors of ``casnav.stereo._simd``).
+the lane vectors of ``casnav._simd``).
 
 Units: costs are float32 holding multiples of 1/U *half gray levels* (intensities are doubled so
 the half-pixel interpolation of Birchfield–Tomasi stays exact, and U·v is an even integer for
@@ -30,7 +30,7 @@ transposed, (W, Hq), with ``radius`` replicated rows above and enough below (see
 ``scanline_dp_blocks``).
 
 Note: numba's on-disk cache keys a kernel on its own source file only; after editing
-``_simd.py`` delete ``casnav/stereo/__pycache__/*.nbi`` so these kernels recompile.
+``casnav/_simd.py`` delete ``casnav/*/__pycache__/*.nbi`` so the kernels recompile.
 """
 
 from __future__ import annotations
@@ -39,10 +39,10 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from casnav.stereo._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vle, vlike, vload,
-                                 vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
+from casnav._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vle, vlike, vload,
+                          vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
 
-# LANES (casnav.stereo._simd): scanlines per block, the innermost axis, one float32 vector
+# LANES (casnav._simd): scanlines per block, the innermost axis, one float32 vector
 # (measured, not kept: 32 lanes with SUBBAND_BLOCKS = 2, the same 64-row cost groups and the
 # same maps, ran 1-2 % faster on the six Middlebury cases and 0-2 % slower on the sim frames,
 # interleaved in one process; the 6 % seen first came from 32-row coarse percentiles, narrower

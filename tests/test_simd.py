@@ -7,8 +7,8 @@ import pytest
 from numba import njit
 from numba.core.errors import TypingError
 
-from casnav.stereo._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vlane, vle,
-                                 vlike, vload, vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
+from casnav._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vlane, vle,
+                          vlike, vload, vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
 
 
 @njit
