@@ -323,3 +323,23 @@ def vlane(typingctx, v, i):
         return builder.extract_element(args[0], idx)
 
     return v.dtype(v, i), codegen
+
+
+@intrinsic
+def vsum(typingctx, v):
+    """The sum of v's lanes, a scalar of its dtype, added in halves: lane l + LANES/2 onto lane l,
+    then l + LANES/4 onto l, and so on (floats round in that order; integers wrap)."""
+    if v not in _ARITHMETIC:
+        return None
+
+    def codegen(context, builder, sig, args):
+        x, n = args[0], LANES
+        while n > 1:
+            h = n // 2
+            lo = builder.shuffle_vector(x, x, ir.Constant(ir.VectorType(ir.IntType(32), h), list(range(h))))
+            hi = builder.shuffle_vector(x, x, ir.Constant(ir.VectorType(ir.IntType(32), h), list(range(h, n))))
+            x = builder.fadd(lo, hi) if _is_float(v) else builder.add(lo, hi)
+            n = h
+        return builder.extract_element(x, ir.Constant(ir.IntType(32), 0))
+
+    return v.dtype(v), codegen

@@ -8,7 +8,7 @@ from numba import njit
 from numba.core.errors import TypingError
 
 from casnav._simd import (LANES, vadd, vand, vdiv, vdouble, veq, vfill, vfloat, vgather, vgt, viota, vlane, vle,
-                          vlike, vload, vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vwhere, vzero)
+                          vlike, vload, vlt, vmax, vmin, vmul, vsplat, vstore, vsub, vsum, vwhere, vzero)
 
 
 @njit
@@ -217,3 +217,30 @@ def test_like_broadcasts_a_scalar_in_the_type_of_a_vector():
     _like(a, out_i, out_f)
     assert np.array_equal(out_i, a + 7)
     assert np.array_equal(out_f, np.full(LANES, 2.5, np.float32))
+
+
+@njit
+def _sum(a, off):
+    return vsum(vload(a, off))
+
+
+def _halves_sum(x):
+    """The reference order of ``vsum``: lane l + n/2 onto lane l, halving n."""
+    x = x.copy()
+    while x.size > 1:
+        h = x.size // 2
+        x = x[:h] + x[h:]
+    return x[0]
+
+
+def test_lane_sum_adds_in_halves_like_its_reference_order():
+    rng = np.random.default_rng(7)
+    for dtype in (np.float32, np.float64, np.int32):
+        a = (rng.standard_normal(3 * LANES) * 1e3).astype(dtype)
+        for off in (0, 5, 2 * LANES):
+            got = _sum(a, off)
+            assert got == _halves_sum(a[off:off + LANES]), dtype
+    big = np.full(LANES, 2 ** 30, np.int32)  # int32 lanes wrap like numpy's int32
+    assert _sum(big, 0) == np.int32(_halves_sum(big))
+    f = np.array([1e8] + [1.0] * (LANES - 1), np.float32)  # float32 rounding of that order, not float64's
+    assert _sum(f, 0) == _halves_sum(f) != np.float32(f.astype(np.float64).sum())
