@@ -8,8 +8,10 @@ runs over the same frames, round-robin per repeat so machine noise hits all alik
 medians over frames and repeats. The baseline, timed in the same process, is plain OpenCV
 pyramidal LK (forward only, OpenCV defaults) on the same frames and points: the ratios say what
 the stage costs relative to the cheapest possible tracker. A second yardstick times the stage's
-own OpenCV LK calls alone (forward and backward with its window, levels and criteria, on 500
-corners): the part of the cost target that no change to the rest of the stage can remove. The
+own LK alone (forward and backward with its window, levels and criteria, on 500 corners, one
+pyramid per frame: ``casnav.motion.lucas_kanade``), beside OpenCV's ``calcOpticalFlowPyrLK``
+doing the same in the same loop: the part of the cost target that no change to the rest of the
+stage can remove, and what it was before the stage had its own LK. The
 bench's corners (4 px apart) keep ~410 of 500 tracks alive on the default scene; the
 ``stereo6dof-dense`` row carries all 500 (weaker corners, 3 px apart, topped up every frame they
 fall 5 % short), which is what the issue's cost target names.
@@ -109,23 +111,38 @@ def baseline_lk(frames, max_corners: int) -> list[float]:
     return out
 
 
-def round_trip_lk(frames, params: MotionParams) -> list[float]:
-    """ms per frame of the stage's own tracking call pattern, OpenCV alone: LK forward and then
-    backward (the forward-backward check) with the stage's window, levels and stopping criteria,
-    on up to ``max_tracks`` corners of the previous frame picked as the dense row picks them.
-    The part of the stage's cost that is OpenCV's, whatever the rest of the stage does."""
+def round_trip_lk(frames, params: MotionParams) -> tuple[list[float], list[float]]:
+    """ms per frame of the stage's own tracking call pattern alone: LK forward and then backward
+    (the forward-backward check) with the stage's window, levels and stopping criteria, on up to
+    ``max_tracks`` corners of the previous frame picked as the dense row picks them. Two lists:
+    the stage's LK (``casnav.motion.lucas_kanade``: one pyramid built per frame, used by both
+    passes) and, on the same points in the same loop, OpenCV's ``calcOpticalFlowPyrLK`` (which
+    builds the pyramids on each call), the baseline it replaced. The part of the stage's cost that
+    is LK's, whatever the rest of the stage does."""
+    from casnav.motion import lucas_kanade
+
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, params.lk_max_iterations, params.lk_epsilon_px)
     lk = dict(winSize=(params.lk_window_px, params.lk_window_px), maxLevel=params.lk_levels, criteria=crit)
-    out = []
+    ours, opencv = [], []
+    prev = None
     for (a, *_), (b, *_) in zip(frames[:-1], frames[1:]):
+        if prev is None:
+            prev = lucas_kanade.build_pyramid(a, params.lk_window_px, params.lk_levels)
         p = cv2.goodFeaturesToTrack(a, params.max_tracks, DENSE_CORNER_QUALITY, DENSE_CORNER_SPACING_PX)
         if p is None:
+            prev = None
             continue
         t0 = time.perf_counter()
+        nxt = lucas_kanade.build_pyramid(b, params.lk_window_px, params.lk_levels)
+        q, _ = lucas_kanade.track(prev, nxt, p, params.lk_max_iterations, params.lk_epsilon_px)
+        lucas_kanade.track(nxt, prev, q, params.lk_max_iterations, params.lk_epsilon_px)
+        t1 = time.perf_counter()
         q, _, _ = cv2.calcOpticalFlowPyrLK(a, b, p, None, **lk)
         cv2.calcOpticalFlowPyrLK(b, a, q, None, **lk)
-        out.append((time.perf_counter() - t0) * 1e3)
-    return out
+        opencv.append((time.perf_counter() - t1) * 1e3)
+        ours.append((t1 - t0) * 1e3)
+        prev = nxt
+    return ours, opencv
 
 
 def run_bench(scenario: str = "car_approach", seed: int = 1, seconds: float = 3.0, repeat: int = 3,
@@ -147,10 +164,12 @@ def run_bench(scenario: str = "car_approach", seed: int = 1, seconds: float = 3.
         for p in params.values():  # warm-up: numba cache load / compile
             run_model(rig, frames[:4], p, seed)
         runs = {m: [] for m in params}
-        lk, trip = [], []
+        lk, trip, trip_cv = [], [], []
         for _ in range(max(1, repeat)):
             lk += baseline_lk(frames, max_tracks)
-            trip += round_trip_lk(frames, params[DENSE])
+            ours, opencv = round_trip_lk(frames, params[DENSE])
+            trip += ours
+            trip_cv += opencv
             for m, p in params.items():
                 runs[m].append(run_model(rig, frames, p, seed))
     finally:
@@ -159,7 +178,7 @@ def run_bench(scenario: str = "car_approach", seed: int = 1, seconds: float = 3.
     lk_ms = float(np.median(lk))
     report = {"scenario": scenario, "seed": seed, "frames": len(frames), "size": list(rig.image_size),
               "max_tracks": max_tracks, "threads": threads, "repeat": repeat, "baseline_lk_ms": lk_ms,
-              "lk_round_trip_ms": float(np.median(trip)),
+              "lk_round_trip_ms": float(np.median(trip)), "opencv_round_trip_ms": float(np.median(trip_cv)),
               "target_ms": TARGET_MS, "models": {}}
     for m, rs in runs.items():
         track = np.concatenate([r["track_ms"] for r in rs])
@@ -186,9 +205,11 @@ def format_table(report: dict) -> str:
              f"(corners {BENCH_CORNER_SPACING_PX:g} px apart), "
              f"{report['threads']} thread(s), medians over {report['repeat']} repeats",
              f"baseline: OpenCV LK forward only, defaults: {report['baseline_lk_ms']:.2f} ms/frame",
-             f"the stage's own OpenCV LK calls alone (forward + backward, its window, levels and criteria, "
-             f"{report['max_tracks']} corners): {report['lk_round_trip_ms']:.2f} ms/frame, "
-             f"{report['lk_round_trip_ms'] / report['target_ms']:.0%} of the target",
+             f"the stage's own LK alone (forward + backward, its window, levels and criteria, "
+             f"{report['max_tracks']} corners, one pyramid per frame): {report['lk_round_trip_ms']:.2f} ms/frame, "
+             f"{report['lk_round_trip_ms'] / report['target_ms']:.0%} of the target; OpenCV's calcOpticalFlowPyrLK "
+             f"for the same: {report['opencv_round_trip_ms']:.2f} ms/frame (stage / OpenCV "
+             f"{report['lk_round_trip_ms'] / report['opencv_round_trip_ms']:.2f})",
              f"{'model':16s} {'tracks':>6s} {'track':>7s} {'classify':>8s} {'motion':>7s} {'objects':>7s} "
              f"{'total':>7s} {'x LK':>5s} {'target':>6s}  point P / R"]
     for m, r in report["models"].items():

@@ -1,6 +1,7 @@
 """Sparse KLT trajectories over a sliding window of frames.
 
-Shi–Tomasi corners are tracked frame to frame by pyramidal Lucas–Kanade (OpenCV); a track
+Shi–Tomasi corners are tracked frame to frame by pyramidal Lucas–Kanade (OpenCV's algorithm
+on pyramids built once per frame: ``casnav.motion.lucas_kanade``); a track
 survives only if tracking back from the new frame lands within ``fb_max_error_px`` of where it
 started (forward–backward check; ``fb_moving_max_error_px`` for the tracks the motion stage
 flags moving, ``set_moving``). New corners are detected where the image has no tracks
@@ -21,6 +22,7 @@ import numpy as np
 
 from casnav.errors import CasnavError
 from casnav.motion import _klt_kernels as KK
+from casnav.motion import lucas_kanade
 from casnav.motion.params import MotionParams
 
 CORNER_GRADIENT_PX = 3  # Sobel aperture of the Shi–Tomasi score (goodFeaturesToTrack's own)
@@ -198,6 +200,8 @@ class KLTTracker:
     def reset(self) -> None:
         self.window = TrackWindow(self.p.window_frames)
         self._prev: np.ndarray | None = None
+        self._prev_pyramid: lucas_kanade.Pyramid | None = None  # LK pyramid of the previous image
+        self._spare_pyramid: lucas_kanade.Pyramid | None = None  # one no longer needed (its buffers are reused)
         self.prev_gray: np.ndarray | None = None  # the image before the current one (for second opinions)
         self._next_id = 1
         self._frames = 0
@@ -211,12 +215,14 @@ class KLTTracker:
         self.noise_sigma_dn: float | None = None  # sensor noise of the last frame, DN (sigma_track_px)
         self.exposure_gain: float | None = None  # the last frame's measured gain (previous / this), None = unknown
 
-    def _lk(self, a: np.ndarray, b: np.ndarray, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        p = self.p
-        crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, p.lk_max_iterations, p.lk_epsilon_px)
-        out, st, _ = cv2.calcOpticalFlowPyrLK(a, b, pts, None, winSize=(p.lk_window_px, p.lk_window_px),
-                                              maxLevel=p.lk_levels, criteria=crit)
-        return out, st.reshape(-1).astype(bool)
+    def _pyramid(self, gray: np.ndarray) -> lucas_kanade.Pyramid:
+        """The LK pyramid of an image, in the spare pyramid's buffers when there is one."""
+        spare, self._spare_pyramid = self._spare_pyramid, None
+        return lucas_kanade.build_pyramid(gray, self.p.lk_window_px, self.p.lk_levels, reuse=spare)
+
+    def _lk(self, a: lucas_kanade.Pyramid, b: lucas_kanade.Pyramid, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        out, ok = lucas_kanade.track(a, b, pts, self.p.lk_max_iterations, self.p.lk_epsilon_px)
+        return out.reshape(-1, 1, 2), ok
 
     def track(self, gray: np.ndarray, t_s: float) -> None:
         """Advance the window to a new frame. gray: (H, W) uint8 left image."""
@@ -232,22 +238,24 @@ class KLTTracker:
         self.relaxed_ids = np.zeros(0, np.int64)
         integral = cv2.integral(gray) if p.exposure_compensation else None
         self.exposure_gain = None
+        pyramid = self._pyramid(gray)
         if self._prev is not None and len(win):
             p0 = np.ascontiguousarray(win.current_px.reshape(-1, 1, 2))
-            p1, ok = self._lk(self._prev, gray, p0)
-            lk_gray = gray  # what LK compares with the previous image: this one, its exposure matched
+            p1, ok = self._lk(self._prev_pyramid, pyramid, p0)
+            lk_pyramid = pyramid  # what LK compares with the previous image: this one, its exposure matched
             if integral is not None and self._prev_integral is not None:
                 g = exposure_gain(self._prev_integral, integral, p0.reshape(-1, 2)[ok], p1.reshape(-1, 2)[ok], p)
                 self.exposure_gain = g
                 if g is not None and abs(g - 1.0) > p.exposure_min_change:
                     lk_gray = np.clip(np.rint(gray * np.float32(g)), 0, 255).astype(np.uint8)
-                    p1, ok = self._lk(self._prev, lk_gray, p0)
+                    lk_pyramid = lucas_kanade.build_pyramid(lk_gray, p.lk_window_px, p.lk_levels)
+                    p1, ok = self._lk(self._prev_pyramid, lk_pyramid, p0)
             q = p1.reshape(-1, 2)
             b = p.border_px
             ok &= (q[:, 0] >= b) & (q[:, 1] >= b) & (q[:, 0] < w - 1 - b) & (q[:, 1] < h - 1 - b)
             relaxed = np.zeros(len(win), bool)
             if ok.any():  # forward-backward check of the tracks still alive (LK tracks each point alone)
-                p0r, st2 = self._lk(lk_gray, self._prev, np.ascontiguousarray(p1[ok]))
+                p0r, st2 = self._lk(lk_pyramid, self._prev_pyramid, np.ascontiguousarray(p1[ok]))
                 fb = np.linalg.norm((p0r - p0[ok]).reshape(-1, 2), axis=1)
                 limit = np.where(np.isin(win.ids[ok], self._moving_ids), p.fb_moving_max_error_px, p.fb_max_error_px)
                 relaxed[ok] = st2 & (fb >= p.fb_max_error_px) & (fb < limit)
@@ -270,6 +278,7 @@ class KLTTracker:
             win.cov_px2[:, -1] = KK.localisation_covariance(g, self.sigma_track_px(gray), p.max_anisotropy)
         self.prev_gray = self._prev
         self._prev = gray.copy()
+        self._spare_pyramid, self._prev_pyramid = self._prev_pyramid, pyramid
         self._prev_integral = integral
         self._frames += 1
 

@@ -22,6 +22,7 @@ def test_report_has_both_models_with_times_and_scores(report):
     assert report["baseline_lk_ms"] > 0 and report["threads"] == 1
     # the stage's own LK round trip alone is a part of its tracking step (which also finds corners)
     assert 0 < report["lk_round_trip_ms"] < 2 * report["models"]["stereo6dof-dense"]["track_ms"]
+    assert report["opencv_round_trip_ms"] > 0  # the baseline it is compared with
     for r in report["models"].values():
         assert 0 < r["track_ms"] and 0 < r["classify_ms"]
         assert abs(r["motion_ms"] - (r["track_ms"] + r["classify_ms"])) < 0.5 * r["motion_ms"]
@@ -33,7 +34,7 @@ def test_report_has_both_models_with_times_and_scores(report):
     assert report["models"]["stereo6dof-dense"]["tracks_median"] > report["models"]["stereo6dof"]["tracks_median"]
     table = format_table(report)
     assert "stereo6dof" in table and "homography" in table and "stereo6dof-dense" in table and "baseline" in table
-    assert "forward + backward" in table
+    assert "forward + backward" in table and "calcOpticalFlowPyrLK" in table
 
 
 def test_cli_writes_json(tmp_path, capsys):

@@ -1,0 +1,139 @@
+"""The LK kernel equals a slow, obvious float64 reference of the same algorithm (OpenCV's pyramidal
+LK as ``casnav.motion._lk_kernels`` describes it), written on the unpadded pyramid levels."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from casnav.motion import lucas_kanade as L
+from casnav.motion._lk_kernels import FLT_EPSILON, FLT_SCALE, INTENSITY_SCALE, REVERSAL_PX
+
+
+def _reflect(i, n):
+    """BORDER_REFLECT_101 index."""
+    while i < 0 or i >= n:
+        i = -i if i < 0 else 2 * (n - 1) - i
+    return i
+
+
+def _patch(img, x0, y0, size, zero_outside):
+    """img[y0:y0+size, x0:x0+size], reflected (or zero) outside, float64."""
+    h, w = img.shape
+    out = np.zeros((size, size))
+    for r in range(size):
+        for c in range(size):
+            y, x = y0 + r, x0 + c
+            if 0 <= y < h and 0 <= x < w:
+                out[r, c] = img[y, x]
+            elif not zero_outside:
+                out[r, c] = img[_reflect(y, h), _reflect(x, w)]
+    return out
+
+
+def _bilinear(p, a, b):
+    return ((1 - a) * (1 - b) * p[:-1, :-1] + a * (1 - b) * p[:-1, 1:] + (1 - a) * b * p[1:, :-1]
+            + a * b * p[1:, 1:])
+
+
+def reference_lk(levels_i, levels_j, pts, win, max_iter, eps):
+    """(N, 2) positions and (N,) status, one point and one window pixel at a time."""
+    half = (win - 1) * 0.5
+    top = len(levels_i) - 1
+    out, status = [], []
+    for px, py in np.asarray(pts, np.float64):
+        ok = True
+        rx = ry = 0.0
+        for lev in range(top, -1, -1):
+            img_i, img_j = levels_i[lev], levels_j[lev]
+            dx = cv2.Scharr(img_i, cv2.CV_16S, 1, 0).astype(np.float64)
+            dy = cv2.Scharr(img_i, cv2.CV_16S, 0, 1).astype(np.float64)
+            h, w = img_i.shape
+            ppx, ppy = px / 2 ** lev, py / 2 ** lev
+            rx, ry = (ppx, ppy) if lev == top else (rx * 2, ry * 2)
+            ix, iy = math.floor(ppx - half), math.floor(ppy - half)
+            if not (-win <= ix < w and -win <= iy < h):
+                ok = ok and lev > 0
+                continue
+            a, b = ppx - half - ix, ppy - half - iy
+            iv = _bilinear(_patch(img_i, ix, iy, win + 1, False), a, b)
+            gx = _bilinear(_patch(dx, ix, iy, win + 1, True), a, b)
+            gy = _bilinear(_patch(dy, ix, iy, win + 1, True), a, b)
+            a11, a12, a22 = (float((u * v).sum()) * FLT_SCALE for u, v in ((gx, gx), (gx, gy), (gy, gy)))
+            det = a11 * a22 - a12 * a12
+            lam = (a11 + a22 - math.sqrt((a11 - a22) ** 2 + 4 * a12 * a12)) / (2 * win * win)
+            if lam < L.MIN_EIG_THRESHOLD or det < FLT_EPSILON:
+                ok = ok and lev > 0
+                continue
+            nx, ny = rx - half, ry - half
+            prev = (0.0, 0.0)
+            for j in range(max_iter):
+                jx, jy = math.floor(nx), math.floor(ny)
+                if not (-win <= jx < w and -win <= jy < h):
+                    ok = ok and lev > 0
+                    break
+                jv = _bilinear(_patch(img_j, jx, jy, win + 1, False), nx - jx, ny - jy)
+                e1 = float(((jv - iv) * gx).sum()) * INTENSITY_SCALE * FLT_SCALE
+                e2 = float(((jv - iv) * gy).sum()) * INTENSITY_SCALE * FLT_SCALE
+                d = ((a12 * e2 - a22 * e1) / det, (a12 * e1 - a11 * e2) / det)
+                nx, ny = nx + d[0], ny + d[1]
+                rx, ry = nx + half, ny + half
+                if d[0] ** 2 + d[1] ** 2 <= eps ** 2:
+                    break
+                if j > 0 and abs(d[0] + prev[0]) < REVERSAL_PX and abs(d[1] + prev[1]) < REVERSAL_PX:
+                    rx, ry = rx - d[0] * 0.5, ry - d[1] * 0.5
+                    break
+                prev = d
+        out.append((rx, ry))
+        status.append(ok)
+    return np.array(out), np.array(status)
+
+
+def _levels(img, n):
+    out = [img]
+    for _ in range(n):
+        out.append(cv2.pyrDown(out[-1]))
+    return out
+
+
+def _texture(rng, h, w, blur_px=1.5):
+    img = cv2.GaussianBlur(rng.random((h, w)).astype(np.float32), (0, 0), blur_px)
+    img = (img - img.min()) / (img.max() - img.min())
+    return np.clip(img * 255, 0, 255).astype(np.uint8)
+
+
+@pytest.mark.parametrize("win, levels", [(9, 2), (7, 1), (21, 1)])
+def test_kernel_equals_the_reference_inside_at_the_borders_and_on_flat_ground(win, levels):
+    rng = np.random.default_rng(win)
+    h, w = 60, 84
+    a = _texture(rng, h, w)
+    a[:, 50:] = 128  # a flat area: too little texture, lost at level 0
+    shift = np.float32([[1, 0, 1.37], [0, 1, -0.62]])
+    b = cv2.warpAffine(a, shift, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
+    pts = np.vstack([rng.uniform([12, 12], [38, 48], (25, 2)),    # textured inside
+                     rng.uniform([72, 12], [80, 48], (4, 2)),     # flat
+                     [[0.3, 0.2], [83.6, 59.5], [-3.0, 20.0], [2.0, 58.9], [200.0, 10.0]]]).astype(np.float32)
+    pa, pb = L.build_pyramid(a, win, levels), L.build_pyramid(b, win, levels)
+    assert pa.levels == levels
+    got, st = L.track(pa, pb, pts, 10, 0.01)
+    want, st_ref = reference_lk(_levels(a, levels), _levels(b, levels), pts, win, 10, 0.01)
+    np.testing.assert_array_equal(st, st_ref)
+    assert st[:25].all() and not st[25:29].any() and not st[-1]
+    d = np.abs(got - want)
+    assert d.max() < 1e-3  # float32 against float64 (measured: 2e-6 px)
+    assert np.median(d) < 1e-5
+
+
+def test_tracking_leaves_the_pyramids_unchanged_and_an_image_against_itself_does_not_move():
+    rng = np.random.default_rng(3)
+    a = _texture(rng, 40, 50)
+    pa = L.build_pyramid(a, 9, 2)
+    before = (pa.image.copy(), pa.dx.copy(), pa.dy.copy())
+    pts = rng.uniform(0, 40, (7, 2)).astype(np.float32)
+    out, st = L.track(pa, pa, pts, 10, 0.01)
+    for x, y in zip(before, (pa.image, pa.dx, pa.dy)):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_allclose(out[st], pts[st], atol=1e-3)  # an image against itself: no motion
