@@ -8,7 +8,7 @@ runtime length skips its vector body when it is shorter than that body (32 float
 elements per trip) and runs the rest element by element. One (column, disparity) step of the
 forward pass cost 75–175 cycles that way, about 30 on these vectors. A vector value lives in
 registers; loads and stores name their array and flat element offset, so no aliasing question
-arises.
+arises. The LK kernel (``casnav.motion._lk_kernels``) runs its window rows on them too.
 
 Semantics are those of the scalar code they replace: ``vmin``/``vmax`` are ``a if a < b else b``
 / ``a if a > b else b`` (the kernels' values are never NaN); float32 ``vadd``/``vsub``/``vmul``
