@@ -46,6 +46,24 @@ def _blend(p00, p01, p10, p11, w00, w01, w10, w11):
     return vadd(vadd(vmul(w00, p00), vmul(w01, p01)), vadd(vmul(w10, p10), vmul(w11, p11)))
 
 
+@njit(nogil=True, cache=True, fastmath=True, inline="always")
+def _corner(x, y):
+    """The integer top-left pixel of a window whose corner is at (x, y) px, and the bilinear
+    weights of its four neighbours (splatted)."""
+    ix = int(math.floor(x))
+    iy = int(math.floor(y))
+    a = x - ix
+    b = y - iy
+    return (ix, iy, vsplat((1.0 - a) * (1.0 - b)), vsplat(a * (1.0 - b)), vsplat((1.0 - a) * b),
+            vsplat(a * b))
+
+
+@njit(nogil=True, cache=True, inline="always")
+def _outside(ix, iy, w, h, win):
+    """A window at (ix, iy) leaves the padded area of a w × h level (OpenCV's test)."""
+    return ix < -win or ix >= w or iy < -win or iy >= h
+
+
 @njit(nogil=True, cache=True, fastmath=True)
 def track_points(i_img, i_dx, i_dy, i_geom, j_img, j_geom, pts, win, levels, max_iter, eps2, min_eig,
                  patch, out, status):
@@ -81,18 +99,11 @@ def track_points(i_img, i_dx, i_dy, i_geom, j_img, j_geom, pts, win, levels, max
                 rx, ry = rx * 2.0, ry * 2.0
             ppx -= half
             ppy -= half
-            ix = int(math.floor(ppx))
-            iy = int(math.floor(ppy))
-            if ix < -win or ix >= iw or iy < -win or iy >= ih:
+            ix, iy, w00, w01, w10, w11 = _corner(ppx, ppy)
+            if _outside(ix, iy, iw, ih, win):
                 if lev == 0:
                     ok = 0
                 continue
-            a = ppx - ix
-            b = ppy - iy
-            w00 = vsplat((1.0 - a) * (1.0 - b))
-            w01 = vsplat(a * (1.0 - b))
-            w10 = vsplat((1.0 - a) * b)
-            w11 = vsplat(a * b)
             g11 = zero
             g12 = zero
             g22 = zero
@@ -133,18 +144,11 @@ def track_points(i_img, i_dx, i_dy, i_geom, j_img, j_geom, pts, win, levels, max
             pdx = 0.0
             pdy = 0.0
             for j in range(max_iter):
-                jx = int(math.floor(nx))
-                jy = int(math.floor(ny))
-                if jx < -win or jx >= jw or jy < -win or jy >= jh:
+                jx, jy, w00, w01, w10, w11 = _corner(nx, ny)
+                if _outside(jx, jy, jw, jh, win):
                     if lev == 0:
                         ok = 0
                     break
-                a = nx - jx
-                b = ny - jy
-                w00 = vsplat((1.0 - a) * (1.0 - b))
-                w01 = vsplat(a * (1.0 - b))
-                w10 = vsplat((1.0 - a) * b)
-                w11 = vsplat(a * b)
                 b1 = zero
                 b2 = zero
                 for c in range(chunks):
