@@ -492,30 +492,69 @@ class PreviewWriter:
         self._out.close()
 
 
-WARMUP_FRAMES = 2  # synthetic frames a throwaway processor runs before going live
+WARMUP_FRAMES = 12  # synthetic frames a throwaway processor runs before going live: enough for a mover
+# to be flagged, confirmed and masked, so every kernel of the default pipeline has run (two frames
+# left the motion refits, the ground plane and the mask growth to compile during the live run:
+# after a fresh install or an update, ~100 s of overload before the first sound)
+WARMUP_FAR_DISPARITY_PX = 2  # the warm-up scene: a textured wall at this disparity above a textured
+# floor (the ground plane seen from the configured camera height) ...
+WARMUP_MOVER_DISPARITY_PX = 8  # ... and a nearer textured square moving right across them
+WARMUP_MOVER_PX = 48  # side of the square, px (at most a third of the image)
+WARMUP_BLUR_PX = 1.5  # Gaussian blur of the random textures (corners LK can track)
+
+
+def warm_up_frames(rig, camera_height_m: float, frames: int = WARMUP_FRAMES, seed: int = 0):
+    """The warm-up scene as StereoFrames of ``rig``'s size: a random texture drifting 1 px per
+    frame to the left (the camera turning), a wall at WARMUP_FAR_DISPARITY_PX above the floor
+    whose disparity grows as baseline · (y − cy) / camera_height_m below the horizon, and a square
+    of another texture moving 2 px per frame to the right at WARMUP_MOVER_DISPARITY_PX (an object
+    moving by itself); ``disparity_px`` is given (for depth method "device")."""
+    import cv2
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    width, height = rig.image_size
+    rows = np.arange(height, dtype=np.float64)
+    scene = np.maximum(WARMUP_FAR_DISPARITY_PX, rig.baseline_m * (rows - rig.cy) / camera_height_m)
+    shift = np.rint(scene).astype(np.int64)  # the right view's shift of each row, px
+    md = WARMUP_MOVER_DISPARITY_PX
+    side = max(8, min(WARMUP_MOVER_PX, width // 3, height // 3))
+
+    def texture(h, w):
+        t = cv2.GaussianBlur(rng.random((h, w)).astype(np.float32), (0, 0), WARMUP_BLUR_PX)
+        return cv2.normalize(t, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+
+    back = texture(height, width + frames + int(shift.max()) + 2)
+    mover = texture(side, side)
+    y0 = (height - side) // 2
+    out = []
+    for i in range(frames):
+        x0 = min(width // 4 + 2 * i, width - side - md)
+        left = np.ascontiguousarray(back[:, i:i + width])
+        right = np.empty_like(left)
+        for y in range(height):
+            right[y] = back[y, i + shift[y]:i + shift[y] + width]
+        left[y0:y0 + side, x0:x0 + side] = mover
+        right[y0:y0 + side, x0 - md:x0 - md + side] = mover
+        disparity = np.repeat(shift.astype(np.float32)[:, None], width, axis=1)
+        disparity[y0:y0 + side, x0:x0 + side] = md
+        out.append(StereoFrame(i, i / 30.0, left, right, disparity_px=disparity))
+    return out
 
 
 def warm_up(rig, config, frames: int = WARMUP_FRAMES, seed: int = 0,
             stop_event: threading.Event | None = None) -> None:
-    """Run a throwaway FrameProcessor on a few textured synthetic frames of ``rig``'s size, so
-    numba kernels are loaded (or compiled) before the first real frame arrives (stops early
-    when ``stop_event`` is set)."""
-    import numpy as np
-
+    """Run a throwaway FrameProcessor on a short synthetic scene of ``rig``'s size with a mover
+    in it (``warm_up_frames``), so numba kernels are loaded (or compiled) before the first real
+    frame arrives (stops early when ``stop_event`` is set)."""
     from casnav.pipeline.process import FrameProcessor
 
-    w, h = rig.image_size
-    rng = np.random.default_rng(seed)
-    base = rng.integers(0, 256, (h, w + frames + 8), dtype=np.uint8)
     proc = FrameProcessor(rig, config, seed=seed)
     try:
-        for i in range(frames):
+        for frame in warm_up_frames(rig, config.objects.camera_height_m, frames, seed):
             if stop_event is not None and stop_event.is_set():
                 return
-            left = np.ascontiguousarray(base[:, i + 4: i + 4 + w])
-            right = np.ascontiguousarray(base[:, i + 8: i + 8 + w])
-            disparity = np.full((h, w), 4.0, np.float32)  # (for depth method "device")
-            proc.process(StereoFrame(i, i / 30.0, left, right, disparity_px=disparity))
+            proc.process(frame)
     finally:
         proc.close()
 

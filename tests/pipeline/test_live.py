@@ -658,3 +658,40 @@ def test_an_unsynchronised_camera_is_metered_and_said():
     assert "unsynchronised cameras: right image p50 7.0 ms, max 9.0 ms" in format_summary(stats)
     synced = LivePipeline(ListSource(make_frames(10, 20), fps=20), SleepProcessor(0.001)).run(seconds=5)
     assert synced.right_offset_ms is None and "unsynchronised" not in format_summary(synced)
+
+
+_WARM_UP_CHECK = r"""
+import sys
+from numba.core.registry import CPUDispatcher
+from casnav.config import Config
+from casnav.pipeline.live import warm_up
+from casnav.pipeline.process import FrameProcessor
+from casnav.sim import render as sim_render
+
+def used():
+    return {f"{n}.{k}": len(v.signatures) for n, m in list(sys.modules.items()) if n.startswith("casnav")
+            for k, v in vars(m).items() if isinstance(v, CPUDispatcher)}
+
+clip = sim_render.render_scenario("two_objects", seed=1, seconds=2.0)
+frames = [clip.render(i).frame for i in range(clip.n_frames)]  # (the renderer's own kernels first)
+warm_up(clip.rig, Config())
+before = used()
+proc = FrameProcessor(clip.rig, Config())
+for frame in frames:
+    proc.process(frame)
+proc.close()
+late = sorted(k for k, v in used().items() if v > before.get(k, 0))
+print("late:", ",".join(late))
+"""
+
+
+def test_the_warm_up_runs_every_kernel_a_real_scene_needs():
+    """After ``warm_up`` no numba kernel is first needed by real frames: where the cache is cold
+    (a fresh install, an update), such a kernel would compile in the middle of the live run and
+    hold the wearer's first minutes in overload. A fresh process, so no other test's kernels count."""
+    pytest.importorskip("casnav.sim")
+    out = subprocess.run([sys.executable, "-c", _WARM_UP_CHECK], capture_output=True, text=True, timeout=600,
+                         cwd=Path(__file__).resolve().parents[2])
+    assert out.returncode == 0, out.stderr[-2000:]
+    line = [ln for ln in out.stdout.splitlines() if ln.startswith("late:")]
+    assert line == ["late: "], out.stdout[-2000:]
