@@ -527,17 +527,19 @@ def warm_up_frames(rig, camera_height_m: float, frames: int = WARMUP_FRAMES, see
     back = texture(height, width + frames + int(shift.max()) + 2)
     mover = texture(side, side)
     y0 = (height - side) // 2
+    with_mover = width >= side + 2 * md and height >= side  # (an image too small for it: the background only)
     out = []
     for i in range(frames):
-        x0 = min(width // 4 + 2 * i, width - side - md)
+        x0 = max(md, min(width // 4 + 2 * i, width - side - md))
         left = np.ascontiguousarray(back[:, i:i + width])
         right = np.empty_like(left)
         for y in range(height):
             right[y] = back[y, i + shift[y]:i + shift[y] + width]
-        left[y0:y0 + side, x0:x0 + side] = mover
-        right[y0:y0 + side, x0 - md:x0 - md + side] = mover
         disparity = np.repeat(shift.astype(np.float32)[:, None], width, axis=1)
-        disparity[y0:y0 + side, x0:x0 + side] = md
+        if with_mover:
+            left[y0:y0 + side, x0:x0 + side] = mover
+            right[y0:y0 + side, x0 - md:x0 - md + side] = mover
+            disparity[y0:y0 + side, x0:x0 + side] = md
         out.append(StereoFrame(i, i / 30.0, left, right, disparity_px=disparity))
     return out
 

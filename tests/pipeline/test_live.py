@@ -695,3 +695,20 @@ def test_the_warm_up_runs_every_kernel_a_real_scene_needs():
     assert out.returncode == 0, out.stderr[-2000:]
     line = [ln for ln in out.stdout.splitlines() if ln.startswith("late:")]
     assert line == ["late: "], out.stdout[-2000:]
+
+
+@pytest.mark.parametrize("w, h", [(640, 400), (320, 240), (64, 48), (20, 12)])
+def test_warm_up_frames_fit_any_image_size_and_show_a_mover_where_it_fits(w, h):
+    import numpy as np
+
+    from casnav.pipeline.live import WARMUP_FRAMES, WARMUP_MOVER_DISPARITY_PX, warm_up_frames
+    from tests.pipeline.live_fakes import small_rig
+
+    frames = warm_up_frames(small_rig(w, h), 1.6)
+    assert len(frames) == WARMUP_FRAMES
+    for f in frames:
+        assert f.left.shape == f.right.shape == f.disparity_px.shape == (h, w) and f.left.dtype == "uint8"
+    mid = [f.disparity_px[h // 2] == WARMUP_MOVER_DISPARITY_PX for f in frames]  # its row: the wall elsewhere
+    assert mid[0].any() == (w != 20)  # a 20x12 image has no room for it
+    if mid[0].any():  # it moves by itself: 2 px per frame to the right
+        assert np.diff([np.nonzero(m)[0][0] for m in mid[:3]]).tolist() == [2, 2]
