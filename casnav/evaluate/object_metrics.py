@@ -22,6 +22,8 @@ Definitions (all per processed frame; ``EvalParams`` holds the named thresholds)
   processed frame are also counted apart (and the frames there), so the rate after the start-up
   can be read off too.
 * **Depth error**: |depth_det - depth_gt| / depth_gt over TPs (GT depth: median of visible pixels).
+* **Velocity error**: |velocity_det - velocity_gt| (m/s, both relative to the ground, in the camera
+  frame) over TPs whose detection reports a velocity; reported as the median.
 * **False alarms**: an FP run = consecutive processed frames in which the same detection id is a
   FP; false alarms per minute = number of runs / clip duration in minutes.
 * **Recall within the warning range**: recall over the counted GT objects with depth ≤
@@ -171,6 +173,7 @@ class ObjectScores:
     approach_correct: int = 0
     missed_warnings: int = 0
     depth_errors_rel: tuple[float, ...] = ()
+    velocity_errors_mps: tuple[float, ...] = ()  # |reported - GT| ground velocity of matches that report one, m/s
     delays_s: tuple[float, ...] = ()
     warn_range_counted: int = 0     # counted GT object-frames within warn_range_m
     warn_range_tp: int = 0          # ... of them matched by a detection
@@ -223,6 +226,10 @@ class ObjectScores:
         return float(np.median(self.depth_errors_rel)) if self.depth_errors_rel else None
 
     @property
+    def median_velocity_error_mps(self):
+        return float(np.median(self.velocity_errors_mps)) if self.velocity_errors_mps else None
+
+    @property
     def median_delay_s(self):
         return float(np.median(self.delays_s)) if self.delays_s else None
 
@@ -251,6 +258,7 @@ class ObjectScores:
                 "startup_nearest_misses": self.startup_nearest_misses,
                 "nearest_hit_rate_after_startup": r(self.nearest_hit_rate_after_startup),
                 "median_depth_error_rel": r(self.median_depth_error_rel),
+                "median_velocity_error_mps": r(self.median_velocity_error_mps),
                 "false_alarms": self.false_alarms, "false_alarms_per_min": r(self.false_alarms_per_min),
                 "median_delay_s": r(self.median_delay_s), "warnings": len(self.delays_s),
                 "missed_warnings": self.missed_warnings,
@@ -313,7 +321,7 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
         cur = set(m.fp)
         runs += len(cur - prev_fp)
         prev_fp = cur
-    depth_err, appr_n, appr_ok, warn_n, warn_tp = [], 0, 0, 0, 0
+    depth_err, vel_err, appr_n, appr_ok, warn_n, warn_tp = [], [], 0, 0, 0, 0
     approached, warned_ttc = set(), {}  # approaching GT ids; GT id -> GT TTC when first detected approaching
     for k, (fr, m) in enumerate(zip(frames, matches)):
         gt_by_id = {o.id: o for o in fr.gt}
@@ -331,6 +339,8 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
             g, d = gt_by_id[gid], det_by_id[did]
             if math.isfinite(g.depth_m) and g.depth_m > 0:
                 depth_err.append(abs(float(d["depth_m"]) - g.depth_m) / g.depth_m)
+            if d.get("velocity_mps") is not None and np.all(np.isfinite(g.velocity_mps)):
+                vel_err.append(float(np.linalg.norm(np.subtract(d["velocity_mps"], g.velocity_mps))))
             rate = rates.get((k, gid))
             if d.get("velocity_mps") is None or rate is None:
                 continue
@@ -355,7 +365,8 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
     scores = ObjectScores(frames=len(frames), duration_s=float(duration_s), tp=tp, fp=fp, fn=fn,
                           nearest_frames=len(near), nearest_hits=int(sum(near)), false_alarms=runs,
                           approach_scored=appr_n, approach_correct=appr_ok, missed_warnings=missed,
-                          depth_errors_rel=tuple(depth_err), delays_s=tuple(delays),
+                          depth_errors_rel=tuple(depth_err),
+                          velocity_errors_mps=tuple(vel_err), delays_s=tuple(delays),
                           warn_range_counted=warn_n, warn_range_tp=warn_tp,
                           warning_ttcs_s=tuple(v for v in warned_ttc.values() if math.isfinite(v)),
                           missed_approaching=len(approached - set(warned_ttc)),

@@ -191,6 +191,7 @@ def summarize(scores: list[ClipScores]) -> dict:
 OBJECT_COLUMNS = (("F1", "f1", "{:.3f}"), ("P", "precision", "{:.3f}"), ("R", "recall", "{:.3f}"),
                   ("R<=10m", "recall_within_warn_range", "{:.3f}"),
                   ("near", "nearest_hit_rate", "{:.3f}"), ("dZ%", "median_depth_error_rel", "{:.1%}"),
+                  ("dV m/s", "median_velocity_error_mps", "{:.2f}"),
                   ("FA/min", "false_alarms_per_min", "{:.2f}"), ("delay", "median_delay_s", "{:.2f}"),
                   ("appr", "approach_accuracy", "{:.3f}"), ("TTC1st", "min_warning_ttc_s", "{:.2f}"))
 PIXEL_COLUMNS = (("Fu", "Fu", "{:.3f}"), ("AO", "AO", "{:.3f}"), ("IoUo", "iou_object", "{:.3f}"),

@@ -193,3 +193,19 @@ def test_nearest_misses_by_kind_and_in_the_start_up():
     # with no start-up window every frame is after it
     s0, _ = score_objects(frames, 2.0, EvalParams(startup_s=0.0))
     assert s0.startup_nearest_frames == 0 and s0.nearest_hit_rate_after_startup == s0.nearest_hit_rate
+
+
+def test_velocity_error_over_matches_that_report_a_velocity():
+    # GT moves at (1, 0, -2) m/s; the detector reports (1, 0, -1) (error 1 m/s) in frames 0-9,
+    # (1, 0, -2) (exact) in 10-14, and no velocity yet (None) in 15-19, which are not counted
+    frames = []
+    for k in range(20):
+        box = (100, 50, 140, 130)
+        g = (GTObject(1, box, 8.0, (0.0, 0.0, 8.0), (1.0, 0.0, -2.0), True, 500),)
+        v = (1.0, 0.0, -1.0) if k < 10 else (1.0, 0.0, -2.0) if k < 15 else None
+        frames.append(FrameRecord(k, k / FPS, g, (det(7, box, 8.0, velocity=v),), 7))
+    s, _ = score_objects(frames, 2.0)
+    assert len(s.velocity_errors_mps) == 15
+    assert s.median_velocity_error_mps == pytest.approx(1.0)
+    assert s.to_dict()["median_velocity_error_mps"] == pytest.approx(1.0)
+    assert ObjectScoresType().median_velocity_error_mps is None
