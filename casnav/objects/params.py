@@ -288,6 +288,10 @@ class ObjectParams:
                                           # (0.5 m/s for the vertical component, movers being ground-bound:
                                           # F1 0.782 -> 0.776 at 320x240, 0.863 -> 0.877 at 640x400, but the
                                           # median delay 0.47 -> 0.53 / 0.30 -> 0.37 s)
+    velocity_from_expansion: bool = True  # the range rate measured from the image expansion also
+                                          # updates the 3-D filter's velocity (its line-of-sight part;
+                                          # ``MultiObjectTracker._measure_range_rate``), not only the
+                                          # range filter's
     min_velocity_hits: int = 3            # measurements before a velocity is reported
     static_speed_mps: float = 0.4         # not reported while its ground speed is below this:
                                           # speed + static_sigmas * sigma_speed < static_speed_mps

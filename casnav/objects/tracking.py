@@ -12,7 +12,10 @@ The range rate of an object relative to the wearer comes from a second, 1-D cons
 along the line of sight) and, when the detection carries one, of the range rate measured from the
 image expansion of its points (``casnav.objects.expansion``), so neither the camera's velocity
 estimate nor the ground velocity adds its noise to it. The object is approaching when the range
-rate is below ``-approach_speed_mps``, and its time to contact is range / closing speed.
+rate is below ``-approach_speed_mps``, and its time to contact is range / closing speed. The
+expansion's range rate also updates the 3-D filter (``velocity_from_expansion``): it measures the
+line-of-sight part of the velocity, which a far object's depth hardly does (a 0.1 px disparity
+error is 0.7 m at 15 m, 640 px wide), so a car closing from 20 m is not taken for a static thing.
 
 Association is greedy on box IoU between the predicted and the detected boxes, gated on IoU, on
 the depth ratio and on the Mahalanobis distance m of the measured centre from the predicted one (so
@@ -194,9 +197,12 @@ class MultiObjectTracker:
         robust gate's outliers; see the module doc)."""
         return max(1.0, float(distance_sigmas) / self.params.gate_sigmas)
 
-    def _update(self, tr: Track, det: Detection, distance_sigmas: float = 0.0) -> None:
+    def _update(self, tr: Track, det: Detection, distance_sigmas: float = 0.0,
+                step_t_m: np.ndarray | None = None, dt_s: float = 0.0) -> None:
         """Kalman update of ``tr`` by ``det``, measured ``distance_sigmas`` (``mahalanobis``)
-        from its prediction: beyond ``gate_sigmas`` as an outlier (``outlier_scale``, no hit)."""
+        from its prediction: beyond ``gate_sigmas`` as an outlier (``outlier_scale``, no hit).
+        ``step_t_m`` (3,), ``dt_s``: the camera's translation and the time since the last frame
+        (``step``), for the range rate's measurement of the velocity (``_measure_range_rate``)."""
         scale = self.outlier_scale(distance_sigmas)
         sig = scale * self.measurement_sigma(det.position_m, det.sigma_depth_m)
         H = np.zeros((3, 6))
@@ -210,6 +216,9 @@ class MultiObjectTracker:
         if det.range_rate_mps is not None:  # the looming measurement of the rate itself
             tr.range_x, tr.range_P = _measure_component(tr.range_x, tr.range_P, 1, det.range_rate_mps,
                                                         det.sigma_range_rate_mps ** 2)
+            if self.params.velocity_from_expansion and dt_s > 0:
+                self._measure_range_rate(tr, det.range_rate_mps, (scale * det.sigma_range_rate_mps) ** 2,
+                                         np.zeros(3) if step_t_m is None else step_t_m, dt_s)
         a = self.params.box_smoothing
         tr.box = a * np.asarray(det.box, np.float64) + (1 - a) * tr.box
         if scale == 1.0 or tr.confirmed:  # an outlier keeps a tentative track alive, confirms nothing
@@ -218,6 +227,27 @@ class MultiObjectTracker:
         tr.score = 0.5 * tr.score + 0.5 * det.score
         if tr.hits >= self.params.min_hits:
             tr.confirmed = True
+
+    @staticmethod
+    def _measure_range_rate(tr: Track, rate_mps: float, var: float, step_t_m: np.ndarray, dt_s: float) -> None:
+        """Extended Kalman update of the 3-D state by a measured range rate (m/s, variance
+        ``var``) over the last frame interval ``dt_s``, in which the camera moved by ``step_t_m``
+        (X_cur = R X_prev + t): the object was then at range |X − t − v·dt| (rotation keeps
+        ranges), so the rate predicted by the state is h = (|X| − |X − t − v·dt|) / dt. It gives
+        the velocity the line-of-sight component that a far object's stereo depth cannot: at
+        15 m a 0.1 px disparity error is 0.7 m, and a car closing at 2.6 m/s had filtered
+        ground speeds under 0.4 m/s (hence "static", not reported) while its range filter,
+        which takes this measurement, had it approaching."""
+        X, v = tr.x[:3], tr.x[3:]
+        b = X - step_t_m - v * dt_s
+        rx, rb = float(np.linalg.norm(X)), float(np.linalg.norm(b))
+        if rx <= 0 or rb <= 0:
+            return
+        H = np.concatenate([(X / rx - b / rb) / dt_s, b / rb])
+        PH = tr.P @ H
+        K = PH / (float(H @ PH) + var)
+        tr.x = tr.x + K * (rate_mps - (rx - rb) / dt_s)
+        tr.P = tr.P - np.outer(K, PH)
 
     def _new_track(self, det: Detection) -> Track:
         sig = self.measurement_sigma(det.position_m, det.sigma_depth_m)
@@ -268,7 +298,7 @@ class MultiObjectTracker:
                 continue
             used_t.add(i)
             used_d.add(j)
-            self._update(self.tracks[i], detections[j], m)
+            self._update(self.tracks[i], detections[j], m, t, dt)
             self.tracks[i].det_index = j
         kept = []
         for i, tr in enumerate(self.tracks):

@@ -132,3 +132,65 @@ def test_robust_gate_parameter_is_checked():
     with pytest.raises(ValueError, match="robust_gate_sigmas"):
         ObjectParams(gate_sigmas=4.0, robust_gate_sigmas=3.0)
     ObjectParams(robust_gate_sigmas=0.0)  # off
+
+
+def _far_run(measured_rate_of_range, true_closing_mps, params, rng, z0=16.5, frames=24):
+    """A car ahead of a wearer walking at 1.3 m/s, closing on the wearer at ``true_closing_mps``.
+    The depth of each detection drifts at ``measured_rate_of_range`` m/s plus 0.3 m noise (a far
+    object's stereo depth: at 16 m, 320 px wide, a 0.1 px disparity bias is 1.6 m and it holds for
+    many frames); its range rate from the image expansion is the true one plus 0.8 m/s noise.
+    Per frame: (reported?, the track's velocity (3,) or None)."""
+    trk = MultiObjectTracker(F, CX, CY, B, params)
+    out = []
+    for k in range(frames):
+        z = z0 + measured_rate_of_range * DT * k + rng.normal(0, 0.3)
+        d = detection(trk, z)
+        d = Detection(d.box, d.depth_m, d.position_m, d.sigma_depth_m, d.score,
+                      -true_closing_mps + rng.normal(0, 0.8), 0.8)
+        reported = trk.step([d], np.eye(3), np.array([0.0, 0.0, -1.3 * DT]) if k else None, k * DT)
+        out.append((bool(reported), trk.tracks[0].x[3:].copy() if trk.tracks else None))
+    return out
+
+
+def test_the_looming_rate_gives_a_far_cars_velocity_that_its_stereo_depth_cannot(rng):
+    # the car closes at 3.9 m/s (2.6 m/s over the ground) but its depth says 1.3 m/s, the
+    # wearer's own pace: by depth alone it stands still and is not reported
+    seeds = rng.integers(0, 2**31, 5)
+    for s in seeds:
+        fused = _far_run(-1.3, 3.9, ObjectParams(), np.random.default_rng(s))
+        alone = _far_run(-1.3, 3.9, ObjectParams(velocity_from_expansion=False), np.random.default_rng(s))
+        assert all(rep for rep, _ in fused[6:])
+        assert fused[-1][1][2] < -1.3  # closing over the ground
+        assert sum(rep for rep, _ in alone[6:]) <= 6  # (judged static most of the time)
+
+
+def test_the_looming_rate_keeps_a_static_object_static(rng):
+    # a bollard the wearer walks towards: depth and looming both say 1.3 m/s closing. Its noisy
+    # depths alone make it look like it moves in some frames; the looming rate makes that rarer
+    fused, alone = [], []
+    for s in rng.integers(0, 2**31, 10):
+        out = _far_run(-1.3, 1.3, ObjectParams(), np.random.default_rng(s), z0=8.0)
+        fused.append(sum(rep for rep, _ in out[6:]))
+        assert np.linalg.norm(out[-1][1]) < 0.4
+        out = _far_run(-1.3, 1.3, ObjectParams(velocity_from_expansion=False), np.random.default_rng(s), z0=8.0)
+        alone.append(sum(rep for rep, _ in out[6:]))
+    assert max(fused) <= 4 and 2 * sum(fused) <= sum(alone)
+
+
+def test_the_range_rate_measurement_is_exact_for_a_true_state_under_rotation(rng):
+    # an object at X_prev with ground velocity v, the camera turning and moving: a measurement of
+    # its true range rate leaves the true state where it is (zero innovation)
+    trk = MultiObjectTracker(F, CX, CY, B, ObjectParams())
+    a = 0.05
+    R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    t = np.array([0.02, -0.01, -0.09])
+    X_prev, v_prev = np.array([1.5, 0.3, 9.0]), np.array([0.4, 0.0, -2.0])
+    X = R @ (X_prev + v_prev * DT) + t
+    v = R @ v_prev
+    true_rate = (np.linalg.norm(X) - np.linalg.norm(X_prev)) / DT
+    tr = trk._new_track(detection(trk, 9.0))
+    tr.x = np.concatenate([X, v])
+    P0 = tr.P.copy()
+    trk._measure_range_rate(tr, true_rate, 0.25, t, DT)
+    assert np.allclose(tr.x, np.concatenate([X, v]), atol=1e-9)
+    assert np.trace(tr.P) < np.trace(P0)  # and it is information
