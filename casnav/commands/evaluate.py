@@ -20,6 +20,9 @@ def register(sub) -> None:
                         "first use; e.g. 201 202)")
     p.add_argument("--size", default="320x240", metavar="WxH",
                    help="image size of the --sim-seeds clips (default 320x240; the OAK-D's own: 640x400)")
+    p.add_argument("--renderer", choices=("street", "planar"), default="street",
+                   help="renderer of the --sim-seeds clips: the street simulator (default) or the planar one, "
+                        "photo-textured scenes the method was not tuned on")
     p.add_argument("--seconds", type=float, default=4.0, help="length of the --sim-seeds clips, s (default 4)")
     p.add_argument("--fps", type=float, default=15.0,
                    help="frame rate of the --sim-seeds clips, frames/s (default 15; the OAK-D runs at 30)")
@@ -102,7 +105,7 @@ def run(args) -> int:
 
         clips += [str(c) for c in suite_clips(args.sim_seeds, Path(out) / "clips", parse_size(args.size),
                                               fps=args.fps, seconds=args.seconds,
-                                              progress_factory=factory)]
+                                              progress_factory=factory, renderer=args.renderer)]
     if not clips:
         raise CasnavError("eval: give CLIP folders, or --sim-seeds to score the sim scenarios")
     config = None

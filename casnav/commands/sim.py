@@ -16,6 +16,9 @@ def register(sub) -> None:
     p.add_argument("scenario", nargs="?", help="scenario name (see --list)")
     p.add_argument("out", nargs="?", help="output clip folder (must be empty or absent unless --overwrite)")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--renderer", choices=("street", "planar"), default="street",
+                   help="the street simulator (default) or the planar renderer: photo-textured "
+                        "scenes the method was not tuned on (casnav.sim.planar)")
     p.add_argument("--seed", type=int, default=0, help="scene seed (layout, textures, motion, noise)")
     p.add_argument("--width", type=int, default=320, help="image width, px")
     p.add_argument("--height", type=int, default=240, help="image height, px")
@@ -28,7 +31,12 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from casnav.sim.scenarios import DESCRIPTIONS, SCENARIOS
+    planar = args.renderer == "planar"
     if args.list:
+        if planar:
+            from casnav.sim.planar import PLANAR_SCENARIOS
+            print("\n".join(PLANAR_SCENARIOS))
+            return 0
         for name in SCENARIOS:
             print(f"{name:16s} {DESCRIPTIONS[name]}")
         return 0
@@ -36,7 +44,10 @@ def run(args) -> int:
         raise CasnavError("sim: give SCENARIO and OUT (e.g. `casnav sim car_approach /tmp/car`), "
                           "or --list to see the scenarios")
     from casnav.commands.progress import ProgressBar
-    from casnav.sim.render import write_scenario
+    if planar:
+        from casnav.sim.planar import write_planar as write_scenario
+    else:
+        from casnav.sim.render import write_scenario
     bar = ProgressBar(f"sim {args.scenario}", enabled=not args.quiet)
     t0 = time.perf_counter()
     try:
