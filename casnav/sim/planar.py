@@ -11,9 +11,10 @@ procedural textures, its head model, its movers). This module shares none of tha
 - **Textures**: real photographs (``casnav/sim/photos``: OpenCV's Aloe, basketball and
   rubber-whale images, a calibration chessboard, Middlebury Cones), tiled, mip-mapped by the
   pixel's footprint and sampled trilinearly.
-- **Rendering**: numpy ray-plane intersection per quad within its projected bounding box, a
-  z-buffer, 2×2 supersampling box-filtered for the images (the ground truth from the pixel-centre
-  rays), flat shading per quad, vignetting, signal-dependent (shot + read) noise; no lens blur.
+- **Rendering**: ray-plane intersection per quad within its projected bounding box (a numba
+  kernel, ``_planar_kernels``), a z-buffer, 2×2 supersampling box-filtered for the images (the
+  ground truth from the pixel-centre rays), flat shading per quad, vignetting, signal-dependent
+  (shot + read) noise; no lens blur.
 - **Motion**: the wearer's head turns by a sum of random sinusoids (not a scan), bobs with a
   rectified-sine gait; movers: a person crossing, a person walking ahead, a car coming down the
   road, a cyclist crossing diagonally, a person and a car at once; the static walk and stand.
@@ -28,7 +29,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterator
 
