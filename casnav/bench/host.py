@@ -15,7 +15,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 from casnav.bench._host_kernels import spin
 
-CALIBRATION_STEPS = 1_000_000  # steps timed once to convert a job's duration into steps
+CALIBRATION_STEPS = 200_000  # steps per calibration run (converts a job's duration into steps)
+CALIBRATION_RUNS = 5  # calibration runs; the fastest counts (a run the host preempted reads slow)
 
 
 class ThreadYardstick:
@@ -27,9 +28,12 @@ class ThreadYardstick:
         if job_ms <= 0:
             raise ValueError(f"job_ms must be > 0, got {job_ms}")
         spin(1)  # compile / load the cache
-        t0 = time.perf_counter()
-        spin(CALIBRATION_STEPS)
-        ns_per_step = (time.perf_counter() - t0) * 1e9 / CALIBRATION_STEPS
+        runs_s = []
+        for _ in range(CALIBRATION_RUNS):
+            t0 = time.perf_counter()
+            spin(CALIBRATION_STEPS)
+            runs_s.append(time.perf_counter() - t0)
+        ns_per_step = min(runs_s) * 1e9 / CALIBRATION_STEPS
         self.steps = max(2, int(job_ms * 1e6 / max(ns_per_step, 1e-3)))
         self._pool = ThreadPoolExecutor(1)
 
