@@ -322,9 +322,10 @@ def render_quads(quads, photos, R_wc, centre, f, cx, cy, w, h):
     pixel-centre rays (x, y integer pixel coordinates) of a camera at ``centre`` (world) with
     rotation ``R_wc`` (camera -> world) and intrinsics f, cx, cy: the sky's gradient, then each
     quad within its projected bounding box (``_planar_kernels.draw_quad``)."""
-    ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
-    d = np.stack([(xs - cx) / f, (ys - cy) / f, np.ones_like(xs)], -1) @ R_wc.T  # world ray directions
-    up = d[..., 2] / np.linalg.norm(d, axis=-1)
+    xn = ((np.arange(w) - cx) / f)[None, :]
+    yn = ((np.arange(h) - cy) / f)[:, None]
+    # the sky: the world-up component of each unit ray (the rotation keeps the rays' lengths)
+    up = (R_wc[2, 0] * xn + R_wc[2, 1] * yn + R_wc[2, 2]) / np.sqrt(xn * xn + yn * yn + 1.0)
     rad = (SKY[0] + (SKY[1] - SKY[0]) * np.clip(up, 0.0, 1.0)).astype(np.float32)
     zbuf = np.full((h, w), np.inf)
     ids = np.zeros((h, w), np.uint16)
