@@ -89,19 +89,24 @@ def localisation_covariance(g, sigma_px, max_anisotropy):
 
 
 @njit(nogil=True, cache=True)
-def edge_normals(disp, pts, radius, min_disparity):
+def edge_normals(disp, pts, radius, min_disparity, thin_px):
     """Occluding-contour geometry around points on depth edges.
 
     disp: (H, W) float32 disparity px, NaN = invalid (taken as far). pts: (N, 2) px.
     In the (2·radius+1)² window around each rounded point, pixels are split at the midpoint of
     the nearest and farthest disparity. Returns normal (N, 2) unit vector from the far side to
-    the near side (NaN if the window has one side only) and d_near (N,) the mean disparity of
-    the near side, px (NaN if no valid disparity).
+    the near side (NaN if the window has one side only), d_near (N,) the mean disparity of the
+    near side, px (NaN if no valid disparity), and d_far_thin (N,): the mean valid disparity of
+    the far side (at least min_disparity), px, where the near side is a thin structure: walking
+    from the point along the normal (unit steps, rounded), the near pixels met within 2·radius
+    steps form a run shorter than thin_px (a run reaching the image border counts as long);
+    NaN elsewhere, or without a far valid pixel, or with thin_px <= 0.
     """
     h, w = disp.shape
     n = pts.shape[0]
     normal = np.full((n, 2), np.nan)
     d_near = np.full(n, np.nan)
+    d_far_thin = np.full(n, np.nan)
     for i in range(n):
         cx = int(math.floor(pts[i, 0] + 0.5))
         cy = int(math.floor(pts[i, 1] + 0.5))
@@ -127,6 +132,8 @@ def edge_normals(disp, pts, radius, min_disparity):
         fy = 0.0
         nf = 0
         s = 0.0
+        sf = 0.0
+        nfv = 0
         for y in range(max(cy - radius, 0), min(cy + radius + 1, h)):
             for x in range(max(cx - radius, 0), min(cx + radius + 1, w)):
                 v = disp[y, x]
@@ -139,6 +146,9 @@ def edge_normals(disp, pts, radius, min_disparity):
                     fx += x
                     fy += y
                     nf += 1
+                    if v == v:
+                        sf += v
+                        nfv += 1
         if nn == 0:
             continue
         d_near[i] = s / nn
@@ -148,9 +158,34 @@ def edge_normals(disp, pts, radius, min_disparity):
         vy = ny / nn - fy / nf
         norm = math.sqrt(vx * vx + vy * vy)
         if norm > 0.0:
-            normal[i, 0] = vx / norm
-            normal[i, 1] = vy / norm
-    return normal, d_near
+            vx /= norm
+            vy /= norm
+            normal[i, 0] = vx
+            normal[i, 1] = vy
+            if thin_px > 0 and nfv > 0 and _near_run(disp, cx, cy, vx, vy, mid, radius) < thin_px:
+                d_far_thin[i] = max(sf / nfv, min_disparity)
+    return normal, d_near, d_far_thin
+
+
+@njit(nogil=True, cache=True)
+def _near_run(disp, cx, cy, vx, vy, mid, radius):
+    """Length (steps) of the run of near pixels (disparity > mid) met walking from (cx, cy) along
+    the unit vector (vx, vy), the first of them within 2·radius steps; 0 if none is met there,
+    a large number if the run reaches the image border."""
+    h, w = disp.shape
+    run = 0
+    k = 0
+    while True:
+        x = int(math.floor(cx + k * vx + 0.5))
+        y = int(math.floor(cy + k * vy + 0.5))
+        if not (0 <= x < w and 0 <= y < h):
+            return run + w + h if run > 0 else 0
+        v = disp[y, x]
+        if v == v and v > mid:
+            run += 1
+        elif run > 0 or k >= 2 * radius:
+            return run
+        k += 1
 
 
 @njit(nogil=True, cache=True)

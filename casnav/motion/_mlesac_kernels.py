@@ -805,19 +805,22 @@ def refit_from_column(R, t, c, xy, disp, sigma_d, cov, rows, f, cx, cy, fB, log_
 
 
 @njit(nogil=True, cache=True)
-def judge_tracks(T, ref, xy, disp, sigma_d, cov, on_edge, edge_normal, near_disp, spread, contour,
-                 contour_disparity, sigma_default, f, cx, cy, fB):
+def judge_tracks(T, ref, xy, disp, sigma_d, cov, on_edge, edge_normal, near_disp, spread, far_disp, contour,
+                 contour_disparity, interval_steps, sigma_default, f, cx, cy, fB):
     """Squared normalised residual of every track against the camera motion from its reference
     window column to the current (last) one.
 
     T: (W, 4, 4) transforms X_cur = T[c] X_c. ref: (N,) int64 reference column, -1 = not judged.
-    xy: (N, W, 2) px; disp, sigma_d, near_disp: (N, W) px; cov: (N, W, 3) px²; on_edge: (N, W)
-    bool; edge_normal: (N, W, 2); spread: (N,) near-side disparity spread px (used when it has N
-    entries, else ignored).
+    xy: (N, W, 2) px; disp, sigma_d, near_disp, far_disp: (N, W) px; cov: (N, W, 3) px²;
+    on_edge: (N, W) bool; edge_normal: (N, W, 2); spread: (N,) near-side disparity spread px
+    (used when it has N entries, else ignored).
     A track on a depth edge at its reference or now is judged by ``contour_residual_sq`` when
     ``contour`` (near-side disparity, normal of the current frame or else the reference's; the
     current disparity only with ``contour_disparity``; disparity sigma max(sigma_default,
-    spread)), NaN otherwise; other tracks by ``stereo_residuals``.
+    spread)), NaN otherwise; other tracks by ``stereo_residuals``. A contour track on an edge at
+    its reference whose far_disp there is finite and below the near side's (a thin near
+    structure) keeps the smallest r² over ``interval_steps`` (>= 2; fewer = off) reference
+    disparities evenly from far_disp to the near side's, both included.
     Returns r2 (N,) float64 (NaN = not judged) and dof (N,) int64.
     """
     n = ref.shape[0]
@@ -859,4 +862,12 @@ def judge_tracks(T, ref, xy, disp, sigma_d, cov, on_edge, edge_normal, near_disp
             sd = spread[i]
         r2[i], dof[i] = _contour_point(R, t, xy[i, c, 0], xy[i, c, 1], d0, xy[i, last, 0], xy[i, last, 1], d1,
                                        sd, sd, kxx, kxy, kyy, nx, ny, f, cx, cy, fB)
+        dfar = far_disp[i, c]
+        if interval_steps >= 2 and on_edge[i, c] and dfar < d0:
+            for k in range(interval_steps - 1):
+                dk = dfar + (d0 - dfar) * (k / (interval_steps - 1))
+                rk, dk_dof = _contour_point(R, t, xy[i, c, 0], xy[i, c, 1], dk, xy[i, last, 0], xy[i, last, 1], d1,
+                                            sd, sd, kxx, kxy, kyy, nx, ny, f, cx, cy, fB)
+                if rk / dk_dof < r2[i] / dof[i]:
+                    r2[i], dof[i] = rk, dk_dof
     return r2, dof

@@ -103,7 +103,10 @@ class TrackWindow:
         surfaces: an occlusion T-junction is no world point).
     edge_normal: (N, W, 2) float32 unit normal of the occluding contour at an edge point (far
         side → near side), NaN = not an edge point or unknown.
-    near_disparity_px: (N, W) float32 disparity of the near side at an edge point, NaN = none. t_s: (W,) float64 frame times, NaN = none.
+    near_disparity_px: (N, W) float32 disparity of the near side at an edge point, NaN = none.
+    far_disparity_px: (N, W) float32 disparity of the far side at an edge point whose near side is
+        thinner than the LK window (``_klt_kernels.edge_normals``), NaN = none or not thin.
+    t_s: (W,) float64 frame times, NaN = none.
     frame_index: (W,) int64 frame counter of each column, -1 = none.
     pose: (W, 4, 4) float64 camera-from-reference transform of each frame (X_cam = pose X_ref),
         set by the ego-motion estimate, NaN = unknown.
@@ -121,6 +124,7 @@ class TrackWindow:
         self.cov_px2 = np.full((0, self.W, 3), np.nan)
         self.edge_normal = np.full((0, self.W, 2), np.nan, np.float32)
         self.near_disparity_px = np.full((0, self.W), np.nan, np.float32)
+        self.far_disparity_px = np.full((0, self.W), np.nan, np.float32)
         self.t_s = np.full(self.W, np.nan)
         self.frame_index = np.full(self.W, -1, np.int64)
         self.pose = np.full((self.W, 4, 4), np.nan)
@@ -143,6 +147,7 @@ class TrackWindow:
         self.cov_px2 = self.cov_px2[mask]
         self.edge_normal = self.edge_normal[mask]
         self.near_disparity_px = self.near_disparity_px[mask]
+        self.far_disparity_px = self.far_disparity_px[mask]
 
     def forget_history(self, mask: np.ndarray) -> None:
         """Treat the tracks where mask (N,) is True as born in the current frame: their earlier
@@ -155,6 +160,7 @@ class TrackWindow:
         self.cov_px2[m, :-1] = np.nan
         self.edge_normal[m, :-1] = np.nan
         self.near_disparity_px[m, :-1] = np.nan
+        self.far_disparity_px[m, :-1] = np.nan
 
     def advance(self, new_xy: np.ndarray, t_s: float, frame_index: int) -> None:
         """Shift the window by one frame; new_xy (N, 2) are the surviving tracks' new positions."""
@@ -165,6 +171,7 @@ class TrackWindow:
         self.cov_px2 = _shifted(self.cov_px2, 1, np.nan)
         self.edge_normal = _shifted(self.edge_normal, 1, np.nan)
         self.near_disparity_px = _shifted(self.near_disparity_px, 1, np.nan)
+        self.far_disparity_px = _shifted(self.far_disparity_px, 1, np.nan)
         self.t_s = _shifted(self.t_s, 0, t_s)
         self.frame_index = _shifted(self.frame_index, 0, frame_index)
         self.pose = _shifted(self.pose, 0, np.nan)
@@ -184,6 +191,7 @@ class TrackWindow:
         self.cov_px2 = np.concatenate([self.cov_px2, np.full((n, self.W, 3), np.nan)])
         self.edge_normal = np.concatenate([self.edge_normal, np.full((n, self.W, 2), np.nan, np.float32)])
         self.near_disparity_px = np.concatenate([self.near_disparity_px, np.full((n, self.W), np.nan, np.float32)])
+        self.far_disparity_px = np.concatenate([self.far_disparity_px, np.full((n, self.W), np.nan, np.float32)])
 
     def span_frames(self) -> np.ndarray:
         """(N,) int number of window frames each track has been seen in (1 = born now)."""

@@ -285,6 +285,26 @@ class MotionParams:
     # 0.844 / 0.880 / 0.869 / 0.851, 0.899 / 0.924 / 0.913).
     left_edge_current_depth: bool = True
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)
+    # A contour point whose near side is thinner than the LK window (a pole, a post: walking from
+    # the point along the contour normal, the near pixels run for fewer than lk_window_px) has no
+    # KLT window on one surface: every window there mixes the near structure's texture with the
+    # far side's, and LK's shift of such a window is a blend of the two surfaces' flows -- which,
+    # the flow of a static point being (nearly) linear in its disparity, is the flow of a static
+    # point at a disparity between the two. Its reference disparity is then searched over this
+    # many values from the far side's to the near side's, the smallest residual counting (< 2 = off).
+    # (Session 30: the planar renderer's static walks on its development seeds 311-316 at 320x240,
+    # whose false alarms are façade tracks beside kerb poles 5-9 px wide: 7.5 -> 0.0 per min, 3
+    # events -> 0. F1 / false alarms (counts) at 320x240, seeds 101+102, 103+104, 105+106,
+    # 201+202: 0.836 / 7 -> 0.835 / 5, 0.888 / 9 -> 0.881 / 6, 0.865 / 8 -> 0.872 / 5, 0.849 / 4
+    # -> 0.847 / 5, median delay 0.40 -> 0.47 s on 103+104 (one far object of a two-object clip
+    # found later); at 640x400, where edge_either_side's judgement applies, within +-0.001. The
+    # interval over every edge track, thin or not: the same-pace walker's outline looks like the
+    # background behind it, F1 0.938 -> 0.899 and 0.879 -> 0.846, delay 0.47 -> 0.73 s on 101+102.
+    # The cost: a mover's outline against a thin structure keeps less evidence when its motion
+    # across the contour lies between the two surfaces' static flows -- constructed, a person
+    # crossing behind a post 3 m away against the wearer's parallax, r2/dof 18.7 -> 3.7; along
+    # it, unchanged: tests/motion/test_edge_points.py.)
+    thin_edge_interval_steps: int = 5
     texture_sigma: bool = True         # per-point disparity sigma from the local horizontal texture (Cramér–Rao of a 1-D shift), capped by the map's
     texture_window_px: int = 5         # side of the matching support over which the horizontal gradient energy is summed, px
     sigma_disparity_floor_px: float = 0.15  # least disparity sigma of a textured point: the BT-DP matcher's measured error at tracked corners (0.12–0.19 px), px
@@ -409,7 +429,7 @@ class MotionParams:
             ("slip_match_ratio", 0.0, True), ("slip_min_sep_px", 0.0, False), ("replenish_every_frames", 1, False),
             ("corner_min_distance_px", 0.0, False), ("focus_min_distance_px", 0.0, False),
             ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),
-            ("edge_radius_px", 0, False), ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
+            ("edge_radius_px", 0, False), ("thin_edge_interval_steps", 0, False), ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
             ("sigma_track_px", 0.0, True), ("max_anisotropy", 1.0, False), ("homography_sigma_px", 0.0, False),
             ("max_samples", 1, False), ("min_samples", 1, False), ("em_iterations", 1, False),
             ("min_points", 4, False), ("refine_iterations", 0, False), ("refine_max_change_m", 0.0, True),

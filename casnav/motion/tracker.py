@@ -46,7 +46,11 @@ outline and is lost). A point that was on an edge at its reference frame but is 
 also judged by its own depth (``left_edge_own_depth``): T-junctions stay on the contour, so it
 is a surface point that lay beside one; on fine rigs every edge point is (``either_side``). Such
 a point is also judged by its current depth alone (``left_edge_current_depth``): its reference
-disparity lay on the edge, where the matcher fattens the near surface.
+disparity lay on the edge, where the matcher fattens the near surface. Beside a near structure
+thinner than the LK window (a pole) every window mixes both surfaces, and LK's shift is a blend
+of their flows, a static point's at a disparity between the two: the contour judgement then
+takes the best reference disparity between the far side's and the near side's
+(``thin_edge_interval_steps``).
 
 Default model: "stereo6dof", by measurement on sim clips through the whole pipeline (real depth
 stage, objects stage, ``casnav eval``): object F1 0.42 vs 0.25 for the homography, false alarms
@@ -264,10 +268,12 @@ class MotionTracker:
         on = on_depth_edge(depth.disparity_px, cur, p.edge_radius_px, p.edge_disparity_px, p.edge_invalid)
         win.on_edge[:, -1] = on
         if on.any():
-            nrm, dn = KK.edge_normals(depth.disparity_px, np.ascontiguousarray(cur[on], np.float64),
-                                      p.edge_radius_px, p.min_disparity_px)
+            thin_px = p.lk_window_px if p.thin_edge_interval_steps >= 2 else 0
+            nrm, dn, df = KK.edge_normals(depth.disparity_px, np.ascontiguousarray(cur[on], np.float64),
+                                          p.edge_radius_px, p.min_disparity_px, thin_px)
             win.edge_normal[on, -1] = nrm
             win.near_disparity_px[on, -1] = dn
+            win.far_disparity_px[on, -1] = df
 
         ego = self._fit_ego()
         if ego is not None:
@@ -510,9 +516,10 @@ class MotionTracker:
         args = (T, np.ascontiguousarray(ref, np.int64), np.ascontiguousarray(win.xy, f64),
                 np.ascontiguousarray(win.disparity_px, f64),
                 np.ascontiguousarray(win.sigma_disparity_px, f64), np.ascontiguousarray(win.cov_px2, f64))
-        rest = (np.ascontiguousarray(win.edge_normal, f64),
-                np.ascontiguousarray(win.near_disparity_px, f64), np.ascontiguousarray(spread, f64))
-        consts = (bool(p.contour_disparity), float(p.sigma_disparity_px), g.f_px, g.cx, g.cy, g.fB)
+        rest = (np.ascontiguousarray(win.edge_normal, f64), np.ascontiguousarray(win.near_disparity_px, f64),
+                np.ascontiguousarray(spread, f64), np.ascontiguousarray(win.far_disparity_px, f64))
+        consts = (bool(p.contour_disparity), int(p.thin_edge_interval_steps), float(p.sigma_disparity_px), g.f_px,
+                  g.cx, g.cy, g.fB)
         r2, dof = K.judge_tracks(*args, np.ascontiguousarray(win.on_edge), *rest, contour, *consts)
         own = own_depth_alternative(ref, win.on_edge, self.either_side, p.left_edge_own_depth) if contour else None
         if own is not None and own.any():

@@ -118,3 +118,57 @@ def test_points_that_left_an_edge_are_judged_by_their_current_depth():
     # movers stay movers: across the view, and keeping its place and depth (the paper's Figure 7
     # case: off the image centre, a static point would have moved outwards)
     assert with_["crossing"] > 9.0 and with_["same_pace"] > 9.0, with_
+
+
+def _blended_contour_tracker(params: MotionParams, thin: bool) -> tuple[MotionTracker, np.ndarray, list]:
+    """Contour tracks beside a post 3 m away, each KLT window half on the post and half on what
+    lies behind along the same ray, judged from column 0 while the wearer walks 0.5 m forward and
+    turns 0.03 rad: LK's shift of such a window is the mean of the two surfaces' image motions.
+    Cases: a far wall (12 m, static), and a cyclist crossing behind the post (5 m, 0.8 m
+    to the right). ``thin``: the post is thinner than the LK window (the far side's disparity known)."""
+    th = 0.03
+    T = np.eye(4)
+    T[:3, :3] = [[np.cos(th), 0, np.sin(th)], [0, 1, 0], [-np.sin(th), 0, np.cos(th)]]
+    T[2, 3] = -0.5
+    ray = np.array([0.4, 0.067, 1.0])
+    post = 3.0 * ray
+    behind = {"static wall": (12.0 * ray, np.zeros(3)), "crossing cyclist": (5.0 * ray, np.array([0.8, 0, 0]))}
+    mt = MotionTracker(RIG, params)
+    win = mt.window
+    n = len(behind)
+    win.add(np.arange(1, n + 1), np.zeros((n, 2), np.float32))
+    move = lambda X: T[:3, :3] @ X + T[:3, 3]
+    xy0, d_post0 = _project(post[None])
+    xy_post1, d_post1 = _project(move(post)[None])
+    for i, (X, dX) in enumerate(behind.values()):
+        xy_far1, _ = _project((move(X) + dX)[None])
+        win.xy[i, 0], win.xy[i, -1] = xy0[0], 0.5 * (xy_post1[0] + xy_far1[0])
+        win.disparity_px[i, 0] = win.disparity_px[i, -1] = np.nan  # the map is invalid on the edge
+        win.near_disparity_px[i, 0], win.near_disparity_px[i, -1] = d_post0[0], d_post1[0]
+        win.far_disparity_px[i, 0] = _project(X[None])[1][0] if thin else np.nan
+        win.edge_normal[i, [0, -1]] = (1.0, 0.0)  # the post to the point's right
+        win.on_edge[i, [0, -1]] = True
+    win.sigma_disparity_px[:, [0, -1]] = 0.15
+    win.cov_px2[:, [0, -1]] = (0.25, 0.0, 0.25)
+    mt._cur_from[0] = T
+    return mt, np.zeros(n, np.int64), list(behind)
+
+
+@pytest.mark.parametrize("steps", [0, 5])
+def test_a_window_mixing_a_thin_post_with_the_far_side_is_judged_by_a_disparity_between_the_two(steps):
+    def judged(thin):
+        mt, ref, names = _blended_contour_tracker(MotionParams(thin_edge_interval_steps=steps,
+                                                               either_side_max_window_mrad=0.0), thin)
+        r2, dof = mt._residuals_from(ref)
+        return dict(zip(names, r2 / dof))
+
+    wide, thin = judged(False), judged(True)
+    # judged by the post's disparity alone, the blend of the post's and the wall's motion looks
+    # like a mover (2.3 sigma); beside a thin post (the far side known), with the interval, not
+    assert wide["static wall"] > 5.0, wide
+    if steps:
+        assert thin["static wall"] < 0.1, thin
+    else:
+        assert thin == wide
+    # a mover whose motion no static point's between the two depths explains stays a mover
+    assert thin["crossing cyclist"] == wide["crossing cyclist"] > 16.0, (thin, wide)

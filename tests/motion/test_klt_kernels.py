@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from casnav.motion import _klt_kernels as KK
 
@@ -72,11 +73,53 @@ def test_edge_normals_point_from_far_to_near():
     d[:, 20:] = 5.0                      # near surface on the right
     d[:5, :20] = np.nan                  # invalid = far
     pts = np.array([[19.6, 20.0], [20.0, 30.0], [5.0, 20.0]])
-    normal, near = KK.edge_normals(d, pts, 3, 0.25)
+    normal, near, far_thin = KK.edge_normals(d, pts, 3, 0.25, 9)
     np.testing.assert_allclose(normal[:2], [[1.0, 0.0], [1.0, 0.0]], atol=1e-9)
     np.testing.assert_allclose(near[:2], [5.0, 5.0])
     assert np.all(np.isnan(normal[2]))   # one side only: no contour
     assert near[2] == 1.0
+    assert np.all(np.isnan(far_thin))    # the near side runs to the image border: no thin structure
+
+
+def ref_near_run(d, x, y, nrm, mid, radius):
+    """Near pixels (> mid) met walking from (x, y) along nrm: the run's length, the first
+    within 2 radius steps (0 if none); a run reaching the border counts as long (10**6)."""
+    run, k = 0, 0
+    while True:
+        xx, yy = int(np.floor(x + k * nrm[0] + 0.5)), int(np.floor(y + k * nrm[1] + 0.5))
+        if not (0 <= xx < d.shape[1] and 0 <= yy < d.shape[0]):
+            return 10 ** 6 if run else 0
+        if np.isfinite(d[yy, xx]) and d[yy, xx] > mid:
+            run += 1
+        elif run or k >= 2 * radius:
+            return run
+        k += 1
+
+
+@pytest.mark.parametrize("width_px", [1, 3, 5, 8, 9, 12])
+def test_edge_normals_give_the_far_side_only_beside_structures_thinner_than_the_window(width_px):
+    d = np.full((40, 60), 1.0, np.float32)
+    d[:, 30:30 + width_px] = 6.0                   # a vertical post width_px wide at x = 30
+    d[:, 50:] = 2.0                                # a farther wall further right
+    d[10, 20:30] = np.nan                          # invalid far pixels do not count in the far mean
+    pts = np.array([[27.0, 10.0], [26.0, 20.0], [31.0 + width_px, 20.0], [45.0, 20.0]])
+    normal, near, far_thin = KK.edge_normals(d, pts, 4, 0.25, 9)
+    for i, (x, y) in enumerate(pts.astype(int)):
+        win = d[max(y - 4, 0):y + 5, max(x - 4, 0):x + 5]
+        fin = win[np.isfinite(win)]
+        lo, hi = max(fin.min(), 0.25), fin.max()
+        mid = 0.5 * (lo + hi)
+        thin = (hi > lo and np.isfinite(normal[i, 0])
+                and 0 < ref_near_run(d, x, y, normal[i], mid, 4) < 9)
+        if thin:
+            assert far_thin[i] == pytest.approx(max(fin[fin <= mid].mean(), 0.25)), i
+        else:
+            assert np.isnan(far_thin[i]), i
+    # left of the post (normal to the right) and right of it (normal to the left): thin below 9 px
+    assert np.isfinite(far_thin[:3]).all() == (width_px < 9)
+    assert far_thin[0] == pytest.approx(1.0) if width_px < 9 else True
+    assert np.isnan(far_thin[3])                   # no depth edge in reach
+    assert np.all(np.isnan(KK.edge_normals(d, pts, 4, 0.25, 0)[2]))  # thin_px 0: never
 
 
 def test_laplacian_difference_mean_abs_matches_filter2d():

@@ -303,7 +303,8 @@ def test_refine_rigid_matches_python_loop(rng):
     assert np.allclose(Rk, R, atol=5e-3) and np.allclose(tk, t, atol=0.05)  # and it converged
 
 
-def ref_judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, spread, contour, contour_disp, sd_default):
+def ref_judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, spread, far, contour, contour_disp, steps,
+                     sd_default):
     """Track by track, with the (reference-checked) stereo and contour residual kernels."""
     g = (GEOM.f_px, GEOM.cx, GEOM.cy, GEOM.fB)
     n = len(ref)
@@ -325,9 +326,15 @@ def ref_judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, spread, con
             d1 = (near[i, -1] if edge[i, -1] else disp[i, -1]) if contour_disp else np.nan
             if np.isfinite(nrm[0]) and np.isfinite(d0):
                 sd = np.array([max(sd_default, spread[i]) if len(spread) else sd_default])
-                rr, dd = K.contour_residual_sq(R, t, np.array([[*xy[i, c], d0]]), np.array([[*xy[i, -1], d1]]), sd, sd,
-                                               c0, c1, nrm[None].copy(), *g)
-                r2[i], dof[i] = rr[0], dd[0]
+                # a thin near structure: the reference disparity anywhere from the far side's to the near's
+                cands = np.linspace(far[i, c], d0, steps) if steps >= 2 and edge[i, c] and far[i, c] < d0 else [d0]
+                best = None
+                for dc in cands:
+                    rr, dd = K.contour_residual_sq(R, t, np.array([[*xy[i, c], dc]]), np.array([[*xy[i, -1], d1]]),
+                                                   sd, sd, c0, c1, nrm[None].copy(), *g)
+                    if best is None or rr[0] / dd[0] < best[0] / best[1]:
+                        best = (rr[0], dd[0])
+                r2[i], dof[i] = best
     return r2, dof
 
 
@@ -351,13 +358,20 @@ def test_judge_tracks_matches_per_track_reference(rng):
     near = disp + rng.uniform(0, 2, (n, W))
     ref = rng.integers(-1, W - 1, n)
     spread = rng.uniform(0, 0.8, n)
+    far = np.where(rng.random((n, W)) < 0.5, near - rng.uniform(0.5, 3, (n, W)), np.nan)  # thin structures
     g = (GEOM.f_px, GEOM.cx, GEOM.cy, GEOM.fB)
-    for contour, cdisp, sp in ((True, False, spread), (True, True, np.zeros(0)), (False, False, spread)):
-        got = K.judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, sp, contour, cdisp, 0.35, *g)
-        want = ref_judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, sp, contour, cdisp, 0.35)
+    cases = ((True, False, spread, 5), (True, True, np.zeros(0), 3), (False, False, spread, 5), (True, False, spread, 0))
+    for contour, cdisp, sp, steps in cases:
+        got = K.judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, sp, far, contour, cdisp, steps, 0.35, *g)
+        want = ref_judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, sp, far, contour, cdisp, steps, 0.35)
         np.testing.assert_array_equal(got[1], want[1])
         np.testing.assert_allclose(got[0], want[0], rtol=1e-12)
         assert np.isfinite(got[0]).sum() > n // 3  # the case mix judges many tracks
+    # the interval only ever lowers a contour track's residual, and does lower some
+    plain = K.judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, spread, far, True, False, 0, 0.35, *g)[0]
+    relaxed = K.judge_tracks(T, ref, xy, disp, sig, cov, edge, normal, near, spread, far, True, False, 5, 0.35, *g)[0]
+    fin = np.isfinite(plain)
+    assert np.all(relaxed[fin] <= plain[fin]) and np.any(relaxed[fin] < plain[fin])
 
 
 def _polar_reference(R):
