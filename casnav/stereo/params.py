@@ -41,6 +41,14 @@ class DepthParams:
     kappa_occ: float = 12.0  # penalty of one occlusion (disparity jump) at an intensity edge
     kappa_r: float = 6.0  # reward of one match (subtracted from its dissimilarity)
     kappa_slant: float = 6.0  # cost of a +-1 px disparity step between neighbours; < 0 = pure BT
+    # (session 30, 12 instead, a slant step as dear as a jump at an edge: bad-1 of the sims' maps
+    # 12.8 -> 10.1 % (street, 320x240, three clips) and 4.0 -> 2.7 % (planar development seeds);
+    # Middlebury bad-2 up on five of the six cases by 0.04-0.15; e2e F1 / false alarms (counts)
+    # at 320x240, seeds 101+102, 103+104, 105+106, 201+202: 0.836 / 7 -> 0.835 / 11, 0.888 / 9 ->
+    # 0.877 / 8, 0.865 / 8 -> 0.861 / 13, 0.849 / 4 -> 0.857 / 8, a static-walk event on 101;
+    # 640x400 0.897 / 0.932 / 0.909 / 0.937 -> 0.910 / 0.924 / 0.917 / 0.941; the planar pole false
+    # alarms not removed (3 -> 4 on seeds 311-316): not kept. Pure BT (< 0): bad-1 2.0 % on the
+    # planar seeds, Middlebury bad-2 up by up to 0.42)
     edge_threshold: float = 8.0  # |dI/dx| of the left image (gray levels) that makes a jump "at an edge"
     edge_reach_px: int = 2  # an edge counts for jumps up to this many px away (window fattening)
     untextured_jump_factor: float = 3.0  # jumps away from intensity edges cost this many kappa_occ
