@@ -286,7 +286,8 @@ class MotionParams:
     left_edge_current_depth: bool = True
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)
     # A contour point whose near side is thinner than the LK window (a pole, a post: walking from
-    # the point along the contour normal, the near pixels run for fewer than lk_window_px) has no
+    # the point along the contour normal, the map's near pixels run for fewer than lk_window_px +
+    # thin_edge_fattening_px) has no
     # KLT window on one surface: every window there mixes the near structure's texture with the
     # far side's, and LK's shift of such a window is a blend of the two surfaces' flows -- which,
     # the flow of a static point being (nearly) linear in its disparity, is the flow of a static
@@ -305,6 +306,14 @@ class MotionParams:
     # crossing behind a post 3 m away against the wearer's parallax, r2/dof 18.7 -> 3.7; along
     # it, unchanged: tests/motion/test_edge_points.py.)
     thin_edge_interval_steps: int = 5
+    # ... "thinner than the LK window" in the depth map, which shows a near structure wider than it
+    # is by the matcher's fattening: up to its aggregation radius on each side (2 x
+    # DepthParams.window_radius_px = 4 px at the defaults), px. (Session 30, against 0: the
+    # planar renderer's development seeds, static walks 311-324 3 -> 1 false-alarm events (poles
+    # 5-7 px wide at 4-5 m, 9-11 px in the map), moving clips of 311+312 F1 0.894 -> 0.898, false
+    # alarms 12.5 -> 8.8 per min; the street sets at 320x240 0.835 / 0.881 / 0.872 / 0.847 ->
+    # 0.831 / 0.883 / 0.869 / 0.847, false alarms (counts) 21 -> 23; 640x400 F1 unchanged.)
+    thin_edge_fattening_px: int = 4
     texture_sigma: bool = True         # per-point disparity sigma from the local horizontal texture (Cramér–Rao of a 1-D shift), capped by the map's
     texture_window_px: int = 5         # side of the matching support over which the horizontal gradient energy is summed, px
     sigma_disparity_floor_px: float = 0.15  # least disparity sigma of a textured point: the BT-DP matcher's measured error at tracked corners (0.12–0.19 px), px
@@ -429,7 +438,7 @@ class MotionParams:
             ("slip_match_ratio", 0.0, True), ("slip_min_sep_px", 0.0, False), ("replenish_every_frames", 1, False),
             ("corner_min_distance_px", 0.0, False), ("focus_min_distance_px", 0.0, False),
             ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),
-            ("edge_radius_px", 0, False), ("thin_edge_interval_steps", 0, False), ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
+            ("edge_radius_px", 0, False), ("thin_edge_interval_steps", 0, False), ("thin_edge_fattening_px", 0, False), ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
             ("sigma_track_px", 0.0, True), ("max_anisotropy", 1.0, False), ("homography_sigma_px", 0.0, False),
             ("max_samples", 1, False), ("min_samples", 1, False), ("em_iterations", 1, False),
             ("min_points", 4, False), ("refine_iterations", 0, False), ("refine_max_change_m", 0.0, True),

@@ -268,7 +268,7 @@ class MotionTracker:
         on = on_depth_edge(depth.disparity_px, cur, p.edge_radius_px, p.edge_disparity_px, p.edge_invalid)
         win.on_edge[:, -1] = on
         if on.any():
-            thin_px = p.lk_window_px if p.thin_edge_interval_steps >= 2 else 0
+            thin_px = p.lk_window_px + p.thin_edge_fattening_px if p.thin_edge_interval_steps >= 2 else 0
             nrm, dn, df = KK.edge_normals(depth.disparity_px, np.ascontiguousarray(cur[on], np.float64),
                                           p.edge_radius_px, p.min_disparity_px, thin_px)
             win.edge_normal[on, -1] = nrm
