@@ -130,6 +130,12 @@ class MotionParams:
                                        # 2 / 5 sigmas did as 3: 0.824 / 0.823, 0.857 / 0.857; the test on every track flagged
                                        # moving, relaxed or not: 0.746 / 0.827 at 320x240, 0.887 / 0.901 at 640x400 against
                                        # 0.889 / 0.908 -- a mover's own disparity jumps often)
+    # (session 30, every track forgetting its past when its disparity changed between frames by
+    # more than a range rate of 20 m/s allows, by 4 sigmas -- a facade corner born inside a pole's
+    # fattened outline with the pole's 8.0 px, true 0.66 px, judged at 25 sigmas: F1 / false alarms
+    # (counts) at 320x240 0.835 / 5 -> 0.835 / 6 (101+102), 0.872 / 5 -> 0.858 / 7 (105+106, both
+    # two-object clips worse), the planar static walk of seed 320 11 -> 10 frames with an object;
+    # stopped there, not kept)
     # (a second opinion on each new track's first step, against periodic texture: LK again over 1 level from where
     # the established tracks' median motion puts it, taking that match (or dropping the track) when it lands
     # >= fb_max_error_px away with a smaller patch difference. It removed the static-walk false alarm of seed 102
