@@ -301,7 +301,8 @@ class MotionParams:
     # many values from the far side's to the near side's, the smallest residual counting (< 2 = off).
     # (Session 30: the planar renderer's static walks on its development seeds 311-316 at 320x240,
     # whose false alarms are façade tracks beside kerb poles 5-9 px wide: 7.5 -> 0.0 per min, 3
-    # events -> 0. F1 / false alarms (counts) at 320x240, seeds 101+102, 103+104, 105+106,
+    # false alarms -> 0; its moving clips of 311+312 F1 0.876 -> 0.894, false alarms 15.0 -> 12.5
+    # per min (measured later). F1 / false alarms (counts) at 320x240, seeds 101+102, 103+104, 105+106,
     # 201+202: 0.836 / 7 -> 0.835 / 5, 0.888 / 9 -> 0.881 / 6, 0.865 / 8 -> 0.872 / 5, 0.849 / 4
     # -> 0.847 / 5, median delay 0.40 -> 0.47 s on 103+104 (one far object of a two-object clip
     # found later); at 640x400, where edge_either_side's judgement applies, within +-0.001. The
@@ -315,7 +316,7 @@ class MotionParams:
     # ... "thinner than the LK window" in the depth map, which shows a near structure wider than it
     # is by the matcher's fattening: up to its aggregation radius on each side (2 x
     # DepthParams.window_radius_px = 4 px at the defaults), px. (Session 30, against 0: the
-    # planar renderer's development seeds, static walks 311-324 3 -> 1 false-alarm events (poles
+    # planar renderer's development seeds, static walks 311-324 3 -> 1 false alarms (poles
     # 5-7 px wide at 4-5 m, 9-11 px in the map), moving clips of 311+312 F1 0.894 -> 0.898, false
     # alarms 12.5 -> 8.8 per min; the street sets at 320x240 0.835 / 0.881 / 0.872 / 0.847 ->
     # 0.831 / 0.883 / 0.869 / 0.847, false alarms (counts) 21 -> 23; 640x400 F1 unchanged.)
