@@ -105,7 +105,8 @@ class TrackWindow:
         side → near side), NaN = not an edge point or unknown.
     near_disparity_px: (N, W) float32 disparity of the near side at an edge point, NaN = none.
     far_disparity_px: (N, W) float32 disparity of the far side at an edge point whose near side is
-        thinner than the LK window (``_klt_kernels.edge_normals``), NaN = none or not thin.
+        thinner than the LK window plus the matcher's fattening (``_klt_kernels.edge_normals``,
+        ``MotionParams.thin_edge_interval_steps``), NaN = none or not thin.
     t_s: (W,) float64 frame times, NaN = none.
     frame_index: (W,) int64 frame counter of each column, -1 = none.
     pose: (W, 4, 4) float64 camera-from-reference transform of each frame (X_cam = pose X_ref),

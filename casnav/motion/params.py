@@ -293,12 +293,12 @@ class MotionParams:
     contour_spread_noise: bool = True  # a contour point's near-side disparity sigma = at least its spread over the window (the near side slides)
     # A contour point whose near side is thinner than the LK window (a pole, a post: walking from
     # the point along the contour normal, the map's near pixels run for fewer than lk_window_px +
-    # thin_edge_fattening_px) has no
-    # KLT window on one surface: every window there mixes the near structure's texture with the
-    # far side's, and LK's shift of such a window is a blend of the two surfaces' flows -- which,
-    # the flow of a static point being (nearly) linear in its disparity, is the flow of a static
-    # point at a disparity between the two. Its reference disparity is then searched over this
-    # many values from the far side's to the near side's, the smallest residual counting (< 2 = off).
+    # thin_edge_fattening_px) has no KLT window on one surface: every window there mixes the near
+    # structure's texture with the far side's, and LK's shift of such a window is a blend of the
+    # two surfaces' flows -- which, the flow of a static point being (nearly) linear in its
+    # disparity, is the flow of a static point at a disparity between the two. Its reference
+    # disparity is then searched over this many values from the far side's to the near side's,
+    # the smallest residual counting (< 2 = off).
     # (Session 30: the planar renderer's static walks on its development seeds 311-316 at 320x240,
     # whose false alarms are façade tracks beside kerb poles 5-9 px wide: 7.5 -> 0.0 per min, 3
     # false alarms -> 0; its moving clips of 311+312 F1 0.876 -> 0.894, false alarms 15.0 -> 12.5
@@ -445,7 +445,8 @@ class MotionParams:
             ("slip_match_ratio", 0.0, True), ("slip_min_sep_px", 0.0, False), ("replenish_every_frames", 1, False),
             ("corner_min_distance_px", 0.0, False), ("focus_min_distance_px", 0.0, False),
             ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),
-            ("edge_radius_px", 0, False), ("thin_edge_interval_steps", 0, False), ("thin_edge_fattening_px", 0, False), ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
+            ("edge_radius_px", 0, False), ("thin_edge_interval_steps", 0, False), ("thin_edge_fattening_px", 0, False),
+            ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
             ("sigma_track_px", 0.0, True), ("max_anisotropy", 1.0, False), ("homography_sigma_px", 0.0, False),
             ("max_samples", 1, False), ("min_samples", 1, False), ("em_iterations", 1, False),
             ("min_points", 4, False), ("refine_iterations", 0, False), ("refine_max_change_m", 0.0, True),
