@@ -103,3 +103,31 @@ def test_a_noisier_camera_gets_a_wider_tracker_noise_instead_of_false_objects():
     assert tp >= 40 and fp == 0, (tp, fp)
     tp0, fp0 = reports(replace(cfg, motion=replace(cfg.motion, sigma_track_ref_noise_dn=0.0)))
     assert fp0 >= 5 and tp0 <= tp, (tp0, fp0)
+
+
+def test_a_static_walk_past_thin_poles_raises_no_object():
+    """The planar renderer's static walk of development seed 314 (kerb poles 5-9 px wide in front
+    of façades 40-50 m away): every KLT window beside a pole mixes both surfaces, and judged with
+    the pole's disparity alone those façade tracks raised a pole-shaped object from frame 28 on.
+    Judged by the best disparity between the two sides (MotionParams.thin_edge_interval_steps),
+    the walk is silent."""
+    from dataclasses import replace
+    from itertools import islice
+
+    from casnav.config import Config
+    from casnav.sim.planar import render_planar
+
+    clip = render_planar("static_walk", seed=314, width=320, height=240, fps=15.0, seconds=4.0)
+    frames = list(islice(clip.frames(), 39))
+
+    def frames_with_objects(config):
+        proc = FrameProcessor(clip.rig, config, seed=0)
+        try:
+            return [i for i, frame in enumerate(frames) if proc.process(frame).objects]
+        finally:
+            proc.close()
+
+    cfg = Config()
+    assert frames_with_objects(cfg) == []
+    without = frames_with_objects(replace(cfg, motion=replace(cfg.motion, thin_edge_interval_steps=0)))
+    assert len(without) >= 5, without
