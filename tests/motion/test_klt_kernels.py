@@ -117,7 +117,8 @@ def test_edge_normals_give_the_far_side_only_beside_structures_thinner_than_the_
             assert np.isnan(far_thin[i]), i
     # left of the post (normal to the right) and right of it (normal to the left): thin below 9 px
     assert np.isfinite(far_thin[:3]).all() == (width_px < 9)
-    assert far_thin[0] == pytest.approx(1.0) if width_px < 9 else True
+    if width_px < 9:
+        assert far_thin[0] == pytest.approx(1.0)  # the far side's mean, the invalid pixels left out
     assert np.isnan(far_thin[3])                   # no depth edge in reach
     assert np.all(np.isnan(KK.edge_normals(d, pts, 4, 0.25, 0)[2]))  # thin_px 0: never
 
