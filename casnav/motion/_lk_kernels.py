@@ -65,13 +65,15 @@ def _outside(ix, iy, w, h, win):
 
 
 @njit(nogil=True, cache=True, fastmath=True)
-def track_points(i_img, i_dx, i_dy, i_geom, j_img, j_geom, pts, win, levels, max_iter, eps2, min_eig,
+def track_points(i_img, i_dx, i_dy, i_geom, j_img, j_geom, pts, guess, win, top, max_iter, eps2, min_eig,
                  patch, out, status):
-    """Track ``pts`` (N, 2) float32 px from pyramid I to pyramid J (module doc; both with
-    ``levels`` + 1 levels, ``geom`` (levels + 1, 4) int64). Out: out (N, 2) float32 px, the
-    tracked positions; status (N,) uint8, 1 = tracked, 0 = lost (left the image or too little
-    texture at level 0). Scratch: patch (3, win · chunks · LANES) float32 (the interpolated window
-    of I and its derivatives). No allocation."""
+    """Track ``pts`` (N, 2) float32 px from pyramid I to pyramid J (module doc; ``geom``
+    (levels + 1, 4) int64), from level ``top`` (at most the pyramids' levels) down, starting at
+    ``guess`` (N, 2) float32 px in J (level-0 px, scaled to level ``top``; ``pts`` itself for
+    OpenCV's default, as OpenCV's OPTFLOW_USE_INITIAL_FLOW takes its nextPts). Out: out (N, 2)
+    float32 px, the tracked positions; status (N,) uint8, 1 = tracked, 0 = lost (left the image
+    or too little texture at level 0). Scratch: patch (3, win · chunks · LANES) float32 (the
+    interpolated window of I and its derivatives). No allocation."""
     n = pts.shape[0]
     pad = win
     chunks = (win + LANES - 1) // LANES
@@ -87,14 +89,14 @@ def track_points(i_img, i_dx, i_dy, i_geom, j_img, j_geom, pts, win, levels, max
         ok = 1
         rx = 0.0  # the estimate in J (centre of the window), at the current level
         ry = 0.0
-        for lev in range(levels, -1, -1):
+        for lev in range(top, -1, -1):
             ioff, istride, ih, iw = i_geom[lev, 0], i_geom[lev, 1], i_geom[lev, 2], i_geom[lev, 3]
             joff, jstride, jh, jw = j_geom[lev, 0], j_geom[lev, 1], j_geom[lev, 2], j_geom[lev, 3]
             sc = 1.0 / (1 << lev)
             ppx = pts[k, 0] * sc
             ppy = pts[k, 1] * sc
-            if lev == levels:
-                rx, ry = ppx, ppy
+            if lev == top:
+                rx, ry = guess[k, 0] * sc, guess[k, 1] * sc
             else:
                 rx, ry = rx * 2.0, ry * 2.0
             ppx -= half
@@ -181,3 +183,45 @@ def track_points(i_img, i_dx, i_dy, i_geom, j_img, j_geom, pts, win, levels, max
         out[k, 0] = rx
         out[k, 1] = ry
         status[k] = ok
+
+
+@njit(nogil=True, cache=True)
+def window_differences(i_img, i_geom, j_img, j_geom, pts_i, pts_j, win, out):
+    """Mean absolute difference, gray levels, of the ``win`` × ``win`` window of level 0 of I
+    centred at ``pts_i`` (N, 2) float32 px and that of J at ``pts_j``, both bilinearly
+    interpolated as ``track_points`` samples them (the module doc's layout). Out: out (N,)
+    float32, NaN where either window leaves the padded area. No allocation."""
+    pad = win
+    half = (win - 1) * 0.5
+    ioff, istride, ih, iw = i_geom[0, 0], i_geom[0, 1], i_geom[0, 2], i_geom[0, 3]
+    joff, jstride, jh, jw = j_geom[0, 0], j_geom[0, 1], j_geom[0, 2], j_geom[0, 3]
+    for k in range(pts_i.shape[0]):
+        x = pts_i[k, 0] - half
+        y = pts_i[k, 1] - half
+        u = pts_j[k, 0] - half
+        v = pts_j[k, 1] - half
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(u) and math.isfinite(v)):
+            out[k] = np.nan
+            continue
+        ix = int(math.floor(x))
+        iy = int(math.floor(y))
+        jx = int(math.floor(u))
+        jy = int(math.floor(v))
+        if _outside(ix, iy, iw, ih, win) or _outside(jx, jy, jw, jh, win):
+            out[k] = np.nan
+            continue
+        a, b = x - ix, y - iy
+        c, d = u - jx, v - jy
+        total = 0.0
+        for r in range(win):
+            oi = ioff + (iy + pad + r) * istride + ix + pad
+            oj = joff + (jy + pad + r) * jstride + jx + pad
+            for q in range(win):
+                p = oi + q
+                vi = ((1.0 - a) * (1.0 - b) * i_img[p] + a * (1.0 - b) * i_img[p + 1]
+                      + (1.0 - a) * b * i_img[p + istride] + a * b * i_img[p + istride + 1])
+                p = oj + q
+                vj = ((1.0 - c) * (1.0 - d) * j_img[p] + c * (1.0 - d) * j_img[p + 1]
+                      + (1.0 - c) * d * j_img[p + jstride] + c * d * j_img[p + jstride + 1])
+                total += abs(vj - vi)
+        out[k] = total / (win * win)

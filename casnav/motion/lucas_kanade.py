@@ -93,18 +93,51 @@ def build_pyramid(gray: np.ndarray, win: int, max_levels: int, reuse: Pyramid | 
     return Pyramid(img, dx, dy, np.array(geom, np.int64), int(win), (int(w), int(h)))
 
 
-def track(first: Pyramid, second: Pyramid, points_px: np.ndarray, max_iterations: int,
-          epsilon_px: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points (N, 2) px of ``first``'s image tracked into ``second``'s: (N, 2) float32 px and
-    (N,) bool status (False = lost), as ``cv2.calcOpticalFlowPyrLK(..., winSize=(win, win),
-    maxLevel=levels, criteria=(COUNT | EPS, max_iterations, epsilon_px))`` would give them."""
+def _check_pair(first: Pyramid, second: Pyramid) -> None:
     if first.size != second.size or first.win != second.win or first.levels != second.levels:
         raise ValueError(f"LK pyramids differ: {first.size} / {second.size} px, windows {first.win} / {second.win}, "
                          f"levels {first.levels} / {second.levels}")
-    pts = np.ascontiguousarray(np.asarray(points_px, np.float32).reshape(-1, 2))
+
+
+def _points(points_px: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(points_px, np.float32).reshape(-1, 2))
+
+
+def track(first: Pyramid, second: Pyramid, points_px: np.ndarray, max_iterations: int,
+          epsilon_px: float, guess_px: np.ndarray | None = None,
+          levels: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Points (N, 2) px of ``first``'s image tracked into ``second``'s: (N, 2) float32 px and
+    (N,) bool status (False = lost), as ``cv2.calcOpticalFlowPyrLK(..., winSize=(win, win),
+    maxLevel=levels, criteria=(COUNT | EPS, max_iterations, epsilon_px))`` would give them.
+    ``guess_px``: (N, 2) px in ``second`` where each search starts (OpenCV's
+    OPTFLOW_USE_INITIAL_FLOW), None = at the points themselves; ``levels``: the pyramid levels
+    above the base image to use (OpenCV's maxLevel), None = all the pyramids have."""
+    _check_pair(first, second)
+    pts = _points(points_px)
+    guess = pts if guess_px is None else _points(guess_px)
+    if guess.shape != pts.shape:
+        raise ValueError(f"LK guesses {guess.shape} do not match the points {pts.shape}")
+    top = first.levels if levels is None else int(levels)
+    if not 0 <= top <= first.levels:
+        raise ValueError(f"LK levels must be in [0, {first.levels}] (the pyramids' levels), got {levels}")
     out = np.empty_like(pts)
     status = np.empty(len(pts), np.uint8)
     patch = np.empty((3, first.win * LANES * (-(-first.win // LANES))), np.float32)
-    LK.track_points(first.image, first.dx, first.dy, first.geom, second.image, second.geom, pts, first.win,
-                    first.levels, int(max_iterations), float(epsilon_px) ** 2, MIN_EIG_THRESHOLD, patch, out, status)
+    LK.track_points(first.image, first.dx, first.dy, first.geom, second.image, second.geom, pts, guess, first.win,
+                    top, int(max_iterations), float(epsilon_px) ** 2, MIN_EIG_THRESHOLD, patch, out, status)
     return out, status.astype(bool)
+
+
+def window_difference(first: Pyramid, second: Pyramid, points_px: np.ndarray,
+                      second_px: np.ndarray) -> np.ndarray:
+    """(N,) float32 mean absolute difference, gray levels, of the LK window (``win`` × ``win``,
+    bilinearly interpolated) of ``first``'s base image at each of ``points_px`` (N, 2) px and of
+    ``second``'s at the matching row of ``second_px``: how well a track's match fits. NaN where
+    a window leaves the padded image."""
+    _check_pair(first, second)
+    a, b = _points(points_px), _points(second_px)
+    if a.shape != b.shape:
+        raise ValueError(f"window_difference: {a.shape} points against {b.shape}")
+    out = np.empty(len(a), np.float32)
+    LK.window_differences(first.image, first.geom, second.image, second.geom, a, b, first.win, out)
+    return out

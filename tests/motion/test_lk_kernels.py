@@ -39,12 +39,15 @@ def _bilinear(p, a, b):
             + a * b * p[1:, 1:])
 
 
-def reference_lk(levels_i, levels_j, pts, win, max_iter, eps):
-    """(N, 2) positions and (N,) status, one point and one window pixel at a time."""
+def reference_lk(levels_i, levels_j, pts, win, max_iter, eps, guess=None):
+    """(N, 2) positions and (N,) status, one point and one window pixel at a time; the search
+    starts at ``guess`` (N, 2) level-0 px in J (None: at the points), on the coarsest level given."""
     half = (win - 1) * 0.5
     top = len(levels_i) - 1
+    pts = np.asarray(pts, np.float64)
+    guess = pts if guess is None else np.asarray(guess, np.float64)
     out, status = [], []
-    for px, py in np.asarray(pts, np.float64):
+    for (px, py), (gx0, gy0) in zip(pts, guess):
         ok = True
         rx = ry = 0.0
         for lev in range(top, -1, -1):
@@ -53,7 +56,7 @@ def reference_lk(levels_i, levels_j, pts, win, max_iter, eps):
             dy = cv2.Scharr(img_i, cv2.CV_16S, 0, 1).astype(np.float64)
             h, w = img_i.shape
             ppx, ppy = px / 2 ** lev, py / 2 ** lev
-            rx, ry = (ppx, ppy) if lev == top else (rx * 2, ry * 2)
+            rx, ry = (gx0 / 2 ** lev, gy0 / 2 ** lev) if lev == top else (rx * 2, ry * 2)
             ix, iy = math.floor(ppx - half), math.floor(ppy - half)
             if not (-win <= ix < w and -win <= iy < h):
                 ok = ok and lev > 0
@@ -137,3 +140,51 @@ def test_tracking_leaves_the_pyramids_unchanged_and_an_image_against_itself_does
     for x, y in zip(before, (pa.image, pa.dx, pa.dy)):
         np.testing.assert_array_equal(x, y)
     np.testing.assert_allclose(out[st], pts[st], atol=1e-3)  # an image against itself: no motion
+
+
+@pytest.mark.parametrize("levels", [0, 1, 2])
+def test_a_search_from_a_guess_over_fewer_levels_equals_the_reference(levels):
+    rng = np.random.default_rng(40 + levels)
+    h, w = 60, 84
+    a = _texture(rng, h, w)
+    shift = np.float32([[1, 0, 3.3], [0, 1, -2.1]])
+    b = cv2.warpAffine(a, shift, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
+    pts = rng.uniform([12, 12], [70, 48], (30, 2)).astype(np.float32)
+    guess = (pts + rng.normal(0, 1.5, pts.shape) + (3.3, -2.1)).astype(np.float32)
+    pa, pb = L.build_pyramid(a, 9, 2), L.build_pyramid(b, 9, 2)
+    got, st = L.track(pa, pb, pts, 10, 0.01, guess_px=guess, levels=levels)
+    want, st_ref = reference_lk(_levels(a, levels), _levels(b, levels), pts, 9, 10, 0.01, guess=guess)
+    np.testing.assert_array_equal(st, st_ref)
+    assert np.abs(got - want).max() < 1e-3
+    assert np.median(np.linalg.norm(got[st] - pts[st] - (3.3, -2.1), axis=1)) < 0.05  # and it finds the shift
+    # with the points themselves as the guess over every level, it is the default search
+    d, std = L.track(pa, pb, pts, 10, 0.01)
+    g, stg = L.track(pa, pb, pts, 10, 0.01, guess_px=pts, levels=2)
+    np.testing.assert_array_equal(d, g)
+    np.testing.assert_array_equal(std, stg)
+
+
+def _reference_difference(img_a, img_b, pa, pb, win):
+    """Mean |B - A| of the win x win windows centred at pa in A and pb in B, bilinear, float64."""
+    half = (win - 1) * 0.5
+    out = []
+    for (x, y), (u, v) in zip(np.asarray(pa, np.float64), np.asarray(pb, np.float64)):
+        ix, iy, jx, jy = math.floor(x - half), math.floor(y - half), math.floor(u - half), math.floor(v - half)
+        wa = _bilinear(_patch(img_a, ix, iy, win + 1, False), x - half - ix, y - half - iy)
+        wb = _bilinear(_patch(img_b, jx, jy, win + 1, False), u - half - jx, v - half - jy)
+        out.append(np.abs(wb - wa).mean())
+    return np.array(out)
+
+
+def test_window_differences_equal_the_reference_and_leave_nan_outside():
+    rng = np.random.default_rng(8)
+    a, b = _texture(rng, 50, 70), _texture(rng, 50, 70)
+    pa = rng.uniform((-2, -2), (72, 52), (40, 2)).astype(np.float32)
+    pb = np.clip(pa + rng.normal(0, 3, pa.shape), -4.5, (73.5, 53.5)).astype(np.float32)  # windows inside the padding
+    far = np.float32([[-30.0, 10.0], [10.0, 90.0], [np.nan, 5.0]])
+    A, B = L.build_pyramid(a, 9, 1), L.build_pyramid(b, 9, 1)
+    got = L.window_difference(A, B, np.vstack([pa, far]), np.vstack([pb, pa[:3]]))
+    np.testing.assert_allclose(got[:40], _reference_difference(a, b, pa, pb, 9), rtol=1e-4, atol=1e-3)
+    assert np.isnan(got[40:]).all()
+    same = L.window_difference(A, A, pa, pa)
+    np.testing.assert_allclose(same, 0.0, atol=1e-4)  # a window against itself
