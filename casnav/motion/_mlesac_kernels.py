@@ -128,7 +128,13 @@ def dlt_homography(src, dst):
     else:  # A = QR: A and its 9x9 R factor share right singular vectors (numba's SVD is full-size)
         _, A = np.linalg.qr(A)
     _, _, vt = np.linalg.svd(A)
-    h = vt[8]
+    return _denormalised(vt[8], Ts, Td)
+
+
+@njit(nogil=True, cache=True)
+def _denormalised(h, Ts, Td):
+    """H = Td⁻¹ Hn Ts of the normalised solution h (9,), scaled to H[2, 2] = 1 (all-NaN if it
+    cannot be)."""
     Hn = np.zeros((3, 3))
     for r in range(3):
         for c in range(3):
@@ -163,6 +169,75 @@ def transfer_error_sq(H, src, dst):
         v = (H[1, 0] * x + H[1, 1] * y + H[1, 2]) / w
         e[i] = (u - dst[i, 0]) ** 2 + (v - dst[i, 1]) ** 2
     return e
+
+
+@njit(nogil=True, cache=True)
+def _dlt_normal_equations(src, dst, keep):
+    """``dlt_homography`` of the points where keep (N,) bool, from the 9 × 9 normal matrix AᵀA
+    (its eigenvector of the smallest eigenvalue is A's right singular vector of the smallest
+    singular value) instead of a QR of A: the same fit, without the (2m × 9) matrix. At least 4
+    kept points."""
+    m = 0
+    for i in range(src.shape[0]):
+        if keep[i]:
+            m += 1
+    a = np.empty((m, 2))
+    b = np.empty((m, 2))
+    k = 0
+    for i in range(src.shape[0]):
+        if keep[i]:
+            a[k] = src[i]
+            b[k] = dst[i]
+            k += 1
+    Ts = normalising_transform(a)
+    Td = normalising_transform(b)
+    M = np.zeros((9, 9))
+    r1 = np.zeros(9)
+    r2 = np.zeros(9)
+    for i in range(m):
+        x = Ts[0, 0] * a[i, 0] + Ts[0, 2]
+        y = Ts[1, 1] * a[i, 1] + Ts[1, 2]
+        u = Td[0, 0] * b[i, 0] + Td[0, 2]
+        v = Td[1, 1] * b[i, 1] + Td[1, 2]
+        r1[3], r1[4], r1[5], r1[6], r1[7], r1[8] = -x, -y, -1.0, v * x, v * y, v
+        r2[0], r2[1], r2[2], r2[6], r2[7], r2[8] = x, y, 1.0, -u * x, -u * y, -u
+        for r in range(9):
+            for c in range(9):
+                M[r, c] += r1[r] * r1[c] + r2[r] * r2[c]
+    _, vecs = np.linalg.eigh(M)  # eigenvalues ascending
+    return _denormalised(np.ascontiguousarray(vecs[:, 0]), Ts, Td)
+
+
+@njit(nogil=True, cache=True)
+def trimmed_homography(src, dst, inlier_px, iterations, spread):
+    """H (3, 3) by trimmed least squares over (N, 2) float64 src, dst: the normalised DLT of all
+    points, then ``iterations`` - 1 refits on the points whose transfer error is within
+    max(inlier_px, spread × the median error of the previous fit's points), px. All-NaN when
+    fewer than 4 points are left or a fit is degenerate."""
+    n = src.shape[0]
+    keep = np.ones(n, np.bool_)
+    H = np.full((3, 3), np.nan)
+    for _ in range(max(1, iterations)):
+        m = 0
+        for i in range(n):
+            if keep[i]:
+                m += 1
+        if m < 4:
+            return np.full((3, 3), np.nan)
+        H = _dlt_normal_equations(src, dst, keep)
+        if not np.isfinite(H[0, 0]):
+            return H
+        e = np.sqrt(transfer_error_sq(H, src, dst))
+        kept = np.empty(m)
+        k = 0
+        for i in range(n):
+            if keep[i]:
+                kept[k] = e[i]
+                k += 1
+        limit = max(inlier_px, spread * np.median(kept))
+        for i in range(n):
+            keep[i] = e[i] <= limit
+    return H
 
 
 @njit(nogil=True, cache=True)

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from casnav.motion.homography import fit_homography_dlt, transfer_error
+from casnav.motion.homography import fit_homography_dlt, fit_homography_trimmed, transfer_error
 from casnav.motion.mlesac import fit_homography, samples_for_confidence
 
 H_TRUE = np.array([[1.03, 0.02, 4.0], [-0.015, 0.98, -3.0], [1.5e-4, -0.8e-4, 1.0]])
@@ -91,3 +91,36 @@ def test_dlt_exact_and_input_checks(rng):
         fit_homography_dlt(src[:, :1], dst)
     with pytest.raises(ValueError, match=">= 4"):
         fit_homography_dlt(src[:3], dst[:3])
+
+
+def _reference_trimmed(src, dst, inlier_px, rounds, spread):
+    """fit_homography_trimmed written out with the QR-based DLT, one round at a time."""
+    keep = np.ones(len(src), bool)
+    H = None
+    for _ in range(rounds):
+        H = fit_homography_dlt(src[keep], dst[keep])
+        e = transfer_error(H, src, dst)
+        keep = e <= max(inlier_px, spread * np.median(e[keep]))
+    return H
+
+
+@pytest.mark.parametrize("ratio", [0.0, 0.15, 0.3])
+def test_the_trimmed_fit_equals_its_reference_and_recovers_h_past_outliers(ratio):
+    src, dst, out = make(np.random.default_rng(11), n=300, outlier_ratio=ratio)
+    H = fit_homography_trimmed(src, dst, 1.0, 4)
+    np.testing.assert_allclose(H, _reference_trimmed(src, dst, 1.0, 4, 2.5), rtol=1e-6, atol=1e-9)
+    # as good as a DLT on the true inliers, to a tenth of a pixel over the image
+    assert grid_error(H) <= grid_error(fit_homography_dlt(src[~out], dst[~out])) + 0.1
+    assert grid_error(H) < 0.5
+
+
+def test_one_round_of_the_trimmed_fit_is_the_dlt_and_too_few_points_give_none(rng):
+    src, dst, _ = make(rng, n=50, outlier_ratio=0.0)
+    np.testing.assert_allclose(fit_homography_trimmed(src, dst, 1.0, 1), fit_homography_dlt(src, dst), rtol=1e-7,
+                               atol=1e-10)  # normal equations against a QR: the same least-squares fit
+    assert fit_homography_trimmed(src[:3], dst[:3], 1.0) is None
+    assert fit_homography_trimmed(np.zeros((10, 2)), np.zeros((10, 2)), 1.0) is None  # one point, ten times
+    # collinear points leave H undetermined off their line, but it still maps them onto their matches
+    line = np.c_[np.linspace(0, 300, 20), np.linspace(0, 200, 20)]
+    H = fit_homography_trimmed(line, line + 2.0, 1.0)
+    assert H is not None and transfer_error(H, line, line + 2.0).max() < 1e-6
