@@ -8,6 +8,9 @@ flags moving, ``set_moving``). New corners are detected where the image has no t
 (a mask around existing points) and, more densely, around focus points the motion stage names
 (``set_focus``: the points it currently believes move). Each track keeps its positions over the last ``window_frames``
 frames and, once the depth map of a frame is known, the disparity sampled at those positions.
+A track whose LK answer has a second, equally good match where the frame's background homography
+puts it (periodic texture: the window locked onto the next brick course) is dropped
+(``MotionParams.ambiguity_check``).
 
 A change of exposure between two frames (a camera's auto-exposure) is measured at the tracks
 (``exposure_gain``) and, when it is large enough, the new frame is scaled back before LK runs
@@ -23,6 +26,7 @@ import numpy as np
 from casnav.errors import CasnavError
 from casnav.motion import _klt_kernels as KK
 from casnav.motion import lucas_kanade
+from casnav.motion.homography import fit_homography_trimmed, transfer_error
 from casnav.motion.params import MotionParams
 
 CORNER_GRADIENT_PX = 3  # Sobel aperture of the Shi–Tomasi score (goodFeaturesToTrack's own)
@@ -199,6 +203,10 @@ class TrackWindow:
         return np.isfinite(self.xy[:, :, 0]).sum(axis=1)
 
 
+MIN_HOMOGRAPHY_POINTS = 8  # fewer forward tracks: no background prediction for the ambiguity check
+AMBIGUITY_FIT_ROUNDS = 3  # least-squares rounds of that prediction (homography.fit_homography_trimmed)
+
+
 class KLTTracker:
     """Frame-to-frame KLT with forward–backward check and replenishment, over a TrackWindow."""
 
@@ -259,6 +267,8 @@ class KLTTracker:
                     lk_gray = np.clip(np.rint(gray * np.float32(g)), 0, 255).astype(np.uint8)
                     lk_pyramid = lucas_kanade.build_pyramid(lk_gray, p.lk_window_px, p.lk_levels)
                     p1, ok = self._lk(self._prev_pyramid, lk_pyramid, p0)
+            if p.ambiguity_check:
+                ok &= ~self._ambiguous(lk_pyramid, p0.reshape(-1, 2), p1.reshape(-1, 2), ok)
             q = p1.reshape(-1, 2)
             b = p.border_px
             ok &= (q[:, 0] >= b) & (q[:, 1] >= b) & (q[:, 0] < w - 1 - b) & (q[:, 1] < h - 1 - b)
@@ -290,6 +300,36 @@ class KLTTracker:
         self._spare_pyramid, self._prev_pyramid = self._prev_pyramid, pyramid
         self._prev_integral = integral
         self._frames += 1
+
+    def _ambiguous(self, pyramid: lucas_kanade.Pyramid, p0: np.ndarray, p1: np.ndarray,
+                   ok: np.ndarray) -> np.ndarray:
+        """(N,) bool: tracks with a second, equally good match where the background puts them
+        (periodic texture; ``MotionParams.ambiguity_check``). p0, p1: (N, 2) px in the previous
+        image and in this one (``pyramid``); ok: (N,) bool, the tracks LK kept."""
+        p = self.p
+        out = np.zeros(len(p0), bool)
+        if ok.sum() < MIN_HOMOGRAPHY_POINTS:
+            return out
+        fit = np.flatnonzero(ok)
+        fit = fit[::max(1, -(-len(fit) // p.ambiguity_fit_points))]
+        H = fit_homography_trimmed(p0[fit], p1[fit], p.ambiguity_inlier_px, AMBIGUITY_FIT_ROUNDS)
+        if H is None:
+            return out
+        idx = np.flatnonzero(ok & (transfer_error(H, p0, p1) > p.ambiguity_min_px))
+        if not len(idx):
+            return out
+        h = np.column_stack((p0[idx], np.ones(len(idx)))) @ H.T
+        pred = h[:, :2] / h[:, 2:]
+        q, st = lucas_kanade.track(self._prev_pyramid, pyramid, p0[idx], p.lk_max_iterations, p.lk_epsilon_px,
+                                   guess_px=pred, levels=0)
+        two = st & (np.linalg.norm(q - p1[idx], axis=1) > p.ambiguity_min_px)
+        idx, q = idx[two], q[two]
+        if not len(idx):
+            return out
+        first = lucas_kanade.window_difference(self._prev_pyramid, pyramid, p0[idx], p1[idx])
+        second = lucas_kanade.window_difference(self._prev_pyramid, pyramid, p0[idx], q)
+        out[idx[second <= p.ambiguity_difference_ratio * first]] = True
+        return out
 
     def sigma_track_px(self, gray: np.ndarray) -> float:
         """This frame's tracker noise, px: ``sigma_track_px``, times the image's noise

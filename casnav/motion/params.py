@@ -136,6 +136,36 @@ class MotionParams:
     # (counts) at 320x240 0.835 / 5 -> 0.835 / 6 (101+102), 0.872 / 5 -> 0.858 / 7 (105+106, both
     # two-object clips worse), the planar static walk of seed 320 11 -> 10 frames with an object;
     # stopped there, not kept)
+    # Periodic texture (brick courses, paving, railings): pyramidal LK from the point's own position
+    # can lock onto the next period, where the window fits as well, and the forward-backward
+    # round trip then comes back along the same wrong path (static walk of seed 202 at 320x240:
+    # facade bricks tracked 5-11 px off their true motion, judged moving at 6-9 sigmas even with
+    # the GT depth, a false object for 3 frames). Each frame, a homography fitted to the forward
+    # tracks (trimmed least squares, ambiguity_inlier_px) predicts where the background puts each
+    # point; a track that landed more than ambiguity_min_px from that prediction is tracked again
+    # at the base level only, starting at the prediction. When that search ends more than
+    # ambiguity_min_px away from the first and its window fits at least as well (mean absolute
+    # difference at most ambiguity_difference_ratio times the first's), the track has two equally
+    # good matches and is dropped. A mover's second search mostly lands on a worse fit (crossing
+    # s101: 17 % of its mover candidates fit as well; static ones about half), so its tracks are
+    # kept. Session 31, F1 / false-alarm objects, session 30's code -> with the check, street sim
+    # 320x240: 101+102 0.831 / 6 -> 0.836 / 5, 103+104 0.883 / 6 -> 0.887 / 6, 105+106 0.869 / 5 ->
+    # 0.874 / 3, 201+202 0.847 / 6 -> 0.858 / 6 (its static-walk event gone: every static clip
+    # silent); 640x400 0.898 / 10 -> 0.896 / 8, 0.932 / 3 -> 0.935 / 2, 0.909 / 9 -> 0.921 / 4,
+    # 0.937 / 0 -> 0.936 / 1; planar renderer 311+312 0.898 / 7 -> 0.901 / 8, its static walks
+    # 311-324 unchanged, 301+302 0.908 / 9 -> 0.914 / 8 (320x240) and 0.897 / 15 -> 0.894 / 17
+    # (640x400). Prototypes (OpenCV's RANSAC homography, 1.3-2.0 ms a frame): dropping every such
+    # track whatever its fit lost movers (640x400 F1 0.898 -> 0.883, 0.932 -> 0.897); taking the
+    # better-fitting match instead of dropping, 47 false alarms over the 8 street sets against 45
+    # (39 dropping).
+    ambiguity_check: bool = True
+    ambiguity_inlier_px: float = 1.0   # the background homography's inlier distance, px (a trimmed least-squares fit,
+                                       # homography.fit_homography_trimmed: OpenCV's RANSAC took 1.3-2.0 ms a frame)
+    ambiguity_fit_points: int = 64     # ... fitted to at most this many of the tracks, evenly spread over their list
+    ambiguity_min_px: float = 1.0      # deviation from the prediction that triggers the second search, and the
+                                       # distance between the two answers that makes them two matches, px
+    ambiguity_difference_ratio: float = 1.0  # the second match is as good when its window difference is at most
+                                       # this times the first's
     # (a second opinion on each new track's first step, against periodic texture: LK again over 1 level from where
     # the established tracks' median motion puts it, taking that match (or dropping the track) when it lands
     # >= fb_max_error_px away with a smaller patch difference. It removed the static-walk false alarm of seed 102
@@ -435,6 +465,8 @@ class MotionParams:
                              f"[{self.min_prob}, {self.max_prob}], got {self.neighbour_prior_moving}")
         ranges = (  # (value, lowest allowed, strictly above it) for counts, sizes and sigmas
             ("max_tracks", 0, False), ("corner_block_px", 1, False), ("lk_window_px", 3, False),
+            ("ambiguity_inlier_px", 0.0, True), ("ambiguity_fit_points", 8, False), ("ambiguity_min_px", 0.0, True),
+            ("ambiguity_difference_ratio", 0.0, True),
             ("lk_levels", 0, False), ("lk_max_iterations", 1, False), ("lk_epsilon_px", 0.0, True),
             ("fb_max_error_px", 0.0, True), ("fb_moving_max_error_px", 0.0, True),
             ("fb_moving_min_window_mrad", 0.0, False), ("slide_sigmas", 0.0, False),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -267,3 +268,51 @@ def test_the_tracker_noise_grows_with_the_sensor_noise(rng):
         np.testing.assert_array_equal(kt.window.current_px, off.window.current_px)
         np.testing.assert_allclose(kt.window.cov_px2[:, -1], scale ** 2 * off.window.cov_px2[:, -1], rtol=1e-12)
 
+
+
+def _brick_wall_scene(rng, course_px: float = 5.0, brick_px: float = 10.0):
+    """A 400 x 400 canvas: coarse texture, and inside (100:300, 120:340) a wall whose smooth
+    pattern repeats every course_px rows and brick_px columns, too fine to survive on LK's
+    coarser levels (a 5 px period keeps 1 % of its contrast two pyramid levels up)."""
+    canvas = texture(rng)
+    yy, xx = np.mgrid[0:400, 0:400].astype(np.float32)
+    wall = 128.0 + 60.0 * np.cos(2 * np.pi * yy / course_px) * np.cos(2 * np.pi * xx / brick_px)
+    canvas[100:300, 120:340] = wall[100:300, 120:340]
+    return canvas
+
+
+def _crop(canvas, x0: int, y0: int) -> np.ndarray:
+    return np.ascontiguousarray(canvas[y0:y0 + 240, x0:x0 + 320]).astype(np.uint8)
+
+
+def _two_frames_over_a_wall(canvas, check: bool):
+    """Track two frames of the wall scene: the view moves 1 px left and 4 px up, so the image
+    content moves by (-1, -4) px, most of a 5 px course. (tracks in frame 1 by id, tracks in frame
+    2 by id, error of each frame-2 track against the true motion, px)."""
+    kt = KLTTracker(MotionParams(max_tracks=500, replenish_every_frames=100, replenish_below=0.0,
+                                 ambiguity_check=check))
+    kt.track(_crop(canvas, 40, 80), 0.0)
+    before = dict(zip(kt.window.ids.tolist(), kt.window.current_px.copy()))
+    kt.track(_crop(canvas, 41, 84), 1 / 15)
+    after = dict(zip(kt.window.ids.tolist(), kt.window.current_px.copy()))
+    err = {i: float(np.hypot(*(q - before[i] - (-1.0, -4.0)))) for i, q in after.items()}
+    return before, err
+
+
+def test_a_track_that_locks_onto_the_next_course_of_a_periodic_wall_is_dropped(rng):
+    canvas = _brick_wall_scene(rng)
+    before, err_off = _two_frames_over_a_wall(canvas, check=False)
+    before_on, err_on = _two_frames_over_a_wall(canvas, check=True)
+    assert before_on.keys() == before.keys()  # the same corners: only the second frame differs
+    wall = {i for i, (x, y) in before.items() if 80 + 12 < x < 300 - 12 and 20 + 12 < y < 220 - 12}
+    assert len(wall) > 60
+    background = [i for i in err_off if i not in wall]
+    assert len(background) > 100 and max(err_on[i] for i in background if i in err_on) < 0.1
+    wrong_off = {i for i in wall & err_off.keys() if err_off[i] > 1.0}
+    right_off = {i for i in wall & err_off.keys() if err_off[i] <= 1.0}
+    # the scene fools LK: without the check, wall tracks survive a course or a brick off, round trip and all
+    assert len(wrong_off) >= 4
+    # with it, those are gone, and the wall's right tracks and the background's are all kept
+    assert not {i for i in wall & err_on.keys() if err_on[i] > 1.0}
+    assert right_off <= err_on.keys()
+    assert set(background) <= err_on.keys()

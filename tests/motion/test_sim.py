@@ -191,13 +191,15 @@ def test_every_window_frame_has_an_accurate_motion_to_now():
 def test_the_window_motions_do_not_drift_along_a_long_walk():
     """Composed through two frames' poses, the motion's error grew along the walk (the poses'
     chains of fits wander apart: 0.016-0.018 m in the first quarter of a 10-s walk, 0.040-0.043 m
-    in the last); refitted, it stays at the oldest column's level."""
+    in the last; with session 31's tracks, which drop periodic-texture mislocks, 0.015-0.019 m
+    and 0.025-0.044 m, the median of the younger columns 2.1 times as large); refitted, it stays
+    at the oldest column's level."""
     def quarters(e):
         q = len(e) // 4
         return np.median(e[:q], axis=0), np.median(e[-q:], axis=0)
 
     first, last = quarters(_window_motion_errors(False, "static_walk", seconds=10.0))
-    assert last[1:].min() > 1.5 * first[1:].max(), (first, last)
+    assert np.median(last[1:]) > 1.5 * np.median(first[1:]) and last.max() > 0.03, (first, last)
     first, last = quarters(_window_motion_errors(True, "static_walk", seconds=10.0))
     assert last.max() < 0.015 and last[1:].max() <= first.max() + 0.003, (first, last)
 

@@ -200,7 +200,8 @@ def test_depth_map_of_the_wrong_size_is_a_clear_error():
     ("min_points", 3), ("max_samples", 0), ("em_iterations", 0), ("min_depth_m", 0.0),
     ("moving_sigma_ratio", 1.0), ("min_track_frames", 0), ("texture_window_px", 0), ("refine_max_change_m", 0.0),
     ("near_window_frames", 1), ("far_disparity_px", -0.5), ("thin_edge_interval_steps", -1),
-    ("thin_edge_fattening_px", -1),
+    ("thin_edge_fattening_px", -1), ("ambiguity_inlier_px", 0.0), ("ambiguity_fit_points", 7),
+    ("ambiguity_min_px", 0.0), ("ambiguity_difference_ratio", 0.0),
 ])
 def test_motion_params_refuse_unusable_values_by_name(field, value):
     with pytest.raises(ValueError, match=f"MotionParams.{field} must be"):
