@@ -269,7 +269,6 @@ def test_the_tracker_noise_grows_with_the_sensor_noise(rng):
         np.testing.assert_allclose(kt.window.cov_px2[:, -1], scale ** 2 * off.window.cov_px2[:, -1], rtol=1e-12)
 
 
-
 def _brick_wall_scene(rng, course_px: float = 5.0, brick_px: float = 10.0):
     """A 400 x 400 canvas: coarse texture, and inside (100:300, 120:340) a wall whose smooth
     pattern repeats every course_px rows and brick_px columns, too fine to survive on LK's
