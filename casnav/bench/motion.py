@@ -3,7 +3,8 @@ model + evidence) at 320×240 with up to 500 tracks, on one core, plus the objec
 exists; and, since the frames are synthetic with ground truth, the per-point precision/recall of
 each background model on them.
 
-Frames (a sim scenario, GT disparity as the depth map) are rendered before timing. Each model
+Frames (a sim scenario, GT disparity as the depth map, and the right image, which the stage
+takes as the pipeline passes it) are rendered before timing. Each model
 runs over the same frames, round-robin per repeat so machine noise hits all alike; times are
 medians over frames and repeats. The baseline, timed in the same process, is plain OpenCV
 pyramidal LK (forward only, OpenCV defaults) on the same frames and points: the ratios say what
@@ -41,8 +42,8 @@ DENSE = "stereo6dof-dense"
 
 def sim_frames(scenario: str, seed: int, seconds: float, width: int = 320, height: int = 240,
                progress=None):
-    """(rig, [(gray (H,W) uint8, t_s, DepthMap, moving_ids (H,W) uint16)]) of a sim scenario,
-    with its exact disparity as the depth map."""
+    """(rig, [(gray (H,W) uint8, t_s, DepthMap, moving_ids (H,W) uint16, right gray (H,W) uint8)])
+    of a sim scenario, with its exact disparity as the depth map."""
     from casnav.sim import render_scenario
     from casnav.types import DepthMap
 
@@ -55,8 +56,9 @@ def sim_frames(scenario: str, seed: int, seconds: float, width: int = 320, heigh
         with np.errstate(divide="ignore", invalid="ignore"):
             z = fB / d
         left = f.left if f.left.ndim == 2 else cv2.cvtColor(f.left, cv2.COLOR_BGR2GRAY)
+        right = f.right if f.right.ndim == 2 else cv2.cvtColor(f.right, cv2.COLOR_BGR2GRAY)
         out.append((left, f.t_s, DepthMap(d, z, np.full_like(d, np.nan), np.isfinite(d).astype(np.float32)),
-                    f.gt.moving_ids))
+                    f.gt.moving_ids, right))
         if progress:
             progress(i + 1, clip.n_frames)
     return rig, out
@@ -80,9 +82,9 @@ def run_model(rig, frames, params: MotionParams, seed: int = 0, with_objects: bo
     ot = Obj(rig, seed=seed) if Obj is not None else None
     t_track, t_cls, t_obj, n_tracks = [], [], [], []
     scores = PointScores()
-    for gray, t_s, depth, ids in frames:
+    for gray, t_s, depth, ids, right in frames:
         t0 = time.perf_counter()
-        mt.track(gray, t_s)
+        mt.track(gray, t_s, right)
         t1 = time.perf_counter()
         est = mt.classify(depth)
         t2 = time.perf_counter()

@@ -365,6 +365,38 @@ class MotionParams:
                                        # bollard whose disparity flipped 5.1 <-> 5.9 px between frames, the static stand
                                        # of 107: F1 0.836 / 0.886 / 0.883 / 0.858 -> 0.830 / 0.878 / 0.867 / 0.853 on
                                        # 320x240 101-108, though that event went)
+    # Each track's disparity refined against the right image by a 1-D Lucas-Kanade search along
+    # its scanline, with a gain and an offset between the cameras (``casnav.motion.sparse_disparity``),
+    # from the dense map's value (session 32). The measurement is better: the error of a static
+    # track's disparity change over 6 frames (MAD-sigma, map -> refined, under 5 m / 5-10 / 10-20 /
+    # beyond) 0.28 -> 0.09, 0.23 -> 0.10, 0.19 -> 0.08, 0.24 -> 0.14 px on sim car_approach s105 at
+    # 320x240, 0.19 -> 0.09, 0.25 -> 0.12, 0.20 -> 0.12, 0.18 -> 0.14 on static_walk s103 at 640x400,
+    # and 0.14 -> 0.09, 0.12 -> 0.10 near on the planar renderer's sharper images. End to end it is
+    # not, so it is off. F1 against off, 320x240 101+102 / 103+104 / 105+106 / 201+202, 640x400
+    # 103+104, planar development moving clips 311+312 (0.836 / 0.887 / 0.874 / 0.858 / 0.935 /
+    # 0.901): sigma 2x the bound, floor 0.05, windows over a depth edge not refined (the defaults
+    # below) 0.844 / 0.895 / 0.873 / 0.871 / 0.929 / 0.881, with a static-walk event on 640x400
+    # s103 (tracks whose disparity, refined or not, lagged the truth by 0.3 px, now judged at 3-5
+    # sigmas) and one more among the planar static walks (317); 3x the bound 0.840 / 0.889 / 0.876
+    # / 0.861 / 0.935 / 0.896, the 640x400 event stays; the edge test at 0.5 px: as off (few windows
+    # pass it at 640x400); every window refined: 0.846 / 0.883 / 0.870 / 0.880 / - / 0.875, false-
+    # alarm objects 20 -> 25 over the four street sets, and floors of 0.10 / 0.15 px then 0.835 /
+    # 0.878 and 0.799 / 0.870 on the first two; the refined values with the map's sigma: 0.820 /
+    # 0.887 / 0.871 / 0.848 / 0.937 / 0.896. The stage's thresholds were set around the map's
+    # sigma, and every variant moved F1 within the spread between seed pairs. (The edge test at
+    # 1 px passes ~30 % of a static walk's tracks at either size: the map's range over the window
+    # includes its own noise.) Cost: 4.4 ms per frame for 500 tracks at 320x240 on one core, as
+    # much as the stage's LK round trip with its pyramids (4.2 ms in the same process).
+    refine_disparity: bool = False
+    refine_window_px: int = 11         # side of the refinement window, px
+    refine_max_iterations: int = 10    # Gauss-Newton steps at most
+    refine_epsilon_px: float = 0.01    # ... stopping once a step moves the disparity less than this, px
+    refine_max_change_px: float = 1.0  # a refinement that ends farther than this from the map's disparity is not used, px
+    refine_sigma_scale: float = 2.0    # the refined disparity's sigma = this x the window's own Cramer-Rao bound (the
+                                       # measured error / bound has a MAD of 2.1 on the clip above: the bound ignores the
+                                       # window model's own error), ...
+    refine_sigma_floor_px: float = 0.05  # ... and at least this, px
+    refine_max_window_spread_px: float = 1.0  # not refined where the dense map spans more than this over the window (a depth edge), px; 0 = no test
 
     # ---------------------------------------------------------------- MLESAC
     sigma_track_px: float = 0.5        # 1-sigma KLT localisation noise of a point in its best-textured direction, px
@@ -479,6 +511,9 @@ class MotionParams:
             ("focus_max_new", 0, False), ("sigma_disparity_px", 0.0, True), ("min_disparity_px", 0.0, True),
             ("edge_radius_px", 0, False), ("thin_edge_interval_steps", 0, False), ("thin_edge_fattening_px", 0, False),
             ("texture_window_px", 1, False), ("sigma_disparity_floor_px", 0.0, True),
+            ("refine_window_px", 3, False), ("refine_max_iterations", 1, False), ("refine_epsilon_px", 0.0, True),
+            ("refine_max_change_px", 0.0, True), ("refine_sigma_scale", 0.0, True), ("refine_sigma_floor_px", 0.0, True),
+            ("refine_max_window_spread_px", 0.0, False),
             ("sigma_track_px", 0.0, True), ("max_anisotropy", 1.0, False), ("homography_sigma_px", 0.0, False),
             ("max_samples", 1, False), ("min_samples", 1, False), ("em_iterations", 1, False),
             ("min_points", 4, False), ("refine_iterations", 0, False), ("refine_max_change_m", 0.0, True),

@@ -74,6 +74,7 @@ from casnav.motion.klt import KLTTracker, on_depth_edge, sample_disparity
 from casnav.motion.mlesac import fit_homography
 from casnav.motion.params import MotionParams
 from casnav.motion.slips import find_slips
+from casnav.motion.sparse_disparity import refine_track_disparities
 from casnav.rig import Rig
 from casnav.stereo.desync import (MAX_INTERVAL_S, MIN_INTERVAL_S, synchronised_point_disparity,
                                   track_synchronised_disparity)
@@ -225,10 +226,13 @@ class MotionTracker:
         return self.klt.window
 
     # ------------------------------------------------------------------ per frame
-    def track(self, left_gray: np.ndarray, t_s: float) -> None:
-        """Track into a new frame. left_gray: (H, W) uint8 left image; t_s: capture time, s."""
+    def track(self, left_gray: np.ndarray, t_s: float, right_gray: np.ndarray | None = None) -> None:
+        """Track into a new frame. left_gray: (H, W) uint8 left image; t_s: capture time, s;
+        right_gray: (H, W) uint8 right image of the rectified pair, against which ``classify``
+        refines the tracks' disparities (``refine_disparity``; None: the map's as they are)."""
         self.klt.track(left_gray, float(t_s))
         self._gray = left_gray
+        self._right_gray = right_gray
 
     def classify(self, depth: DepthMap, right_offset_s: float = 0.0,
                  offset_rotation: np.ndarray | None = None) -> MotionEstimate:
@@ -254,9 +258,16 @@ class MotionTracker:
         cur = win.current_px
         d = sample_disparity(depth.disparity_px, depth.confidence, cur, p.min_confidence,
                              p.max_disparity_spread_px, p.min_disparity_px)
+        refined = None
+        if p.refine_disparity and getattr(self, "_right_gray", None) is not None:
+            d, sd_refined, refined = refine_track_disparities(self._gray, self._right_gray, cur, d,
+                                                              np.full(d.shape, np.nan, np.float32),
+                                                              depth.disparity_px, p)
         if right_offset_s:
             d = self._synchronised_tracks(cur, d, right_offset_s, offset_rotation)
         sd = self._sigma_disparity(depth, cur, d)
+        if refined is not None:
+            sd = np.where(refined, sd_refined, sd).astype(np.float32)
         if len(self.klt.relaxed_ids):
             slid = slid_tracks(np.isin(win.ids, self.klt.relaxed_ids), win.disparity_px[:, -2],
                                win.sigma_disparity_px[:, -2], d, sd, p.slide_sigmas)

@@ -100,7 +100,8 @@ class FrameProcessor:
 
     def _track(self, frame: StereoFrame) -> float:
         t = time.perf_counter()
-        self.motion.track(to_gray(frame.left), frame.t_s)
+        right = None if frame.right is None else to_gray(frame.right)
+        self.motion.track(to_gray(frame.left), frame.t_s, right)
         return (time.perf_counter() - t) * 1e3
 
     def _finish(self, frame: StereoFrame, depth: DepthMap, depth_ms: float, klt_ms: float,

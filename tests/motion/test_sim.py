@@ -24,7 +24,9 @@ def scores(scenario: str, model: str) -> dict:
     rig, frames = _CACHE[scenario]
     key = (scenario, model)
     if key not in _CACHE:
-        _CACHE[key] = run_model(rig, frames, MotionParams(model=model), with_objects=False)["scores"]
+        # the GT disparity is exact: refining it against the images (off by default) could only add their noise
+        params = MotionParams(model=model, refine_disparity=False)
+        _CACHE[key] = run_model(rig, frames, params, with_objects=False)["scores"]
     return _CACHE[key]
 
 
@@ -69,7 +71,9 @@ def test_with_the_real_depth_stage():
     sc = PointScores()
     with depth_mod.DepthEstimator(clip.rig) as de:
         for f in clip.frames():
-            mt.track(f.left if f.left.ndim == 2 else f.left[..., 0], f.t_s)
+            # with the right image, as the pipeline runs it: the tracks' disparities refined against it
+            mt.track(f.left if f.left.ndim == 2 else f.left[..., 0], f.t_s,
+                     f.right if f.right.ndim == 2 else f.right[..., 0])
             sc.add(mt.classify(de.compute(f.left, f.right)), f.gt.moving_ids)
     assert sc.precision > 0.3 and sc.recall > 0.45, sc.as_dict()
     assert sc.false_positive_rate < 0.03, sc.as_dict()
