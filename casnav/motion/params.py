@@ -61,7 +61,12 @@ class MotionParams:
                                        # (session 18, 0.003, for more corners on a dark far car: F1
                                        # 0.841 / 0.860 -> 0.784 / 0.784 at 320x240 on 101+102 / 105+106,
                                        # false alarms 7.5 / 9.6 -> 25.7 / 28.9 per min: weak corners
-                                       # slip and are flagged)
+                                       # slip and are flagged; session 32, with the slip and periodic-
+                                       # texture checks, against the far car's 1-5 tracks beyond 14 m:
+                                       # 0.005 / 0.003 gave 0.837 / 0.860 on 101+102, 0.891 / 0.883 on
+                                       # 103+104, 0.856 / 0.848 on 105+106, 0.849 / 0.856 on 201+202
+                                       # (0.836 / 0.887 / 0.874 / 0.858 at 0.01), false-alarm objects
+                                       # 20 -> 36 / 29, static-walk events 0 -> 2 / 1)
     corner_min_distance_px: float = 7.0  # minimum spacing of corners, and radius of "already tracked"
                                          # (5: recall 0.61→0.67 but false alarms 15→31/min; session 26,
                                          # 5 again at 320x240, F1 / nearest hit / false alarms per min /

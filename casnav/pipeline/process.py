@@ -100,7 +100,8 @@ class FrameProcessor:
 
     def _track(self, frame: StereoFrame) -> float:
         t = time.perf_counter()
-        right = None if frame.right is None else to_gray(frame.right)
+        refine = self.motion.params.refine_disparity and frame.right is not None
+        right = to_gray(frame.right) if refine else None  # only what the tracker uses
         self.motion.track(to_gray(frame.left), frame.t_s, right)
         return (time.perf_counter() - t) * 1e3
 
