@@ -220,6 +220,7 @@ class MotionTracker:
         self._fit_column = None
         self._last_step = None  # the last refitted frame-to-frame motion (4, 4), or None
         self._background = np.ones(0, bool)  # (N,) tracks the last fit did not call outliers
+        self._right_gray: np.ndarray | None = None  # the last frame's right image, if given (see track)
 
     @property
     def window(self):
@@ -259,7 +260,7 @@ class MotionTracker:
         d = sample_disparity(depth.disparity_px, depth.confidence, cur, p.min_confidence,
                              p.max_disparity_spread_px, p.min_disparity_px)
         refined = None
-        if p.refine_disparity and getattr(self, "_right_gray", None) is not None:
+        if p.refine_disparity and self._right_gray is not None:
             d, sd_refined, refined = refine_track_disparities(self._gray, self._right_gray, cur, d,
                                                               np.full(d.shape, np.nan, np.float32),
                                                               depth.disparity_px, p)
