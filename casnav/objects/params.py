@@ -188,6 +188,22 @@ class ObjectParams:
                                           # min; 640x400: 0.873 / 0.911 / 0.862 -> 0.876 / 0.913 / 0.878.
                                           # 2.0: 0.772 (101+102; a person's box at 4.5 m widened by ground
                                           # points at his feet) and 0.810 (105+106)
+    ground_group_near_only: bool = True   # a group's points count towards ground_max_frac only where
+                                          # ground_seed_sigmas judges them too (within 5.2 m at 320x240,
+                                          # 10.3 m at 640x400; see _on_ground). Session 33: a far car's
+                                          # corners sit on its bottom rows, which the gradient test calls
+                                          # ground (the matcher blurs the car's lower edge into the road,
+                                          # over rows that are 0.3 m of car at 15 m), and its groups were
+                                          # dropped (car_approach s105 at 320x240, 12-15 m: 3 of the 5
+                                          # frames with a 3-point group). F1 / false alarms per min, off
+                                          # -> on: 320x240 101+102 0.836 / 5.4 -> 0.837 / 5.4, 103+104
+                                          # 0.887 / 6.4 -> 0.892 / 7.5, 105+106 0.874 / 3.2 -> 0.878 /
+                                          # 2.1, 201+202 0.858 / 6.4 -> 0.859 / 7.5 (car_approach s103
+                                          # 0.667 -> 0.717, s105 0.545 -> 0.600); 640x400 0.896 / 8.6 ->
+                                          # 0.896 / 8.6, 0.935 / 2.1 -> 0.935 / 2.1, 0.921 / 4.3 -> 0.915
+                                          # / 6.4, 0.936 / 1.1 -> 0.937 / 0.0; planar development clips
+                                          # 311+312 0.901 -> 0.901; no static clip gained an event (street
+                                          # sets, planar static walks 311-324)
     camera_height_m: float = 1.6          # camera above the ground (head-mounted), m
     ground_gradient_frac: float = 0.5     # ground-like if d(disparity)/dy >= frac * B / camera height
     ground_dy_px: int = 3                 # half-span (rows) of the vertical disparity gradient

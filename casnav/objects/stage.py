@@ -104,7 +104,7 @@ class ObjectTracker:
         fit_windows = [object_window(pts[f.point_idx], f.depth_m, self.rig.f_px, (w, h), p) for f in fits]
         ground = self._ground(depth, fit_windows) if p.ground_rejection else None
         if ground is not None:
-            keep = [k for k, f in enumerate(fits) if not self._on_ground(pts[f.point_idx], ground)]
+            keep = [k for k, f in enumerate(fits) if not self._on_ground(pts[f.point_idx], ground, z[f.point_idx])]
             fits, fit_windows = [fits[k] for k in keep], [fit_windows[k] for k in keep]
             if not fits:
                 return [], labels, None
@@ -381,14 +381,23 @@ class ObjectTracker:
             blocked |= ground
         return blocked
 
-    def _on_ground(self, seeds: np.ndarray, ground: np.ndarray) -> bool:
+    def _on_ground(self, seeds: np.ndarray, ground: np.ndarray, depth_m: np.ndarray | None = None) -> bool:
         """Whether more than ``ground_max_frac`` of a fit's points (N, 2) px lie on ground-like
         pixels: false moving points on ground texture or shadows, not an object (movers rise
-        above the ground; a person's feet are a few of his points)."""
+        above the ground; a person's feet are a few of his points). depth_m: (N,) the points'
+        depths, m; with ``ground_group_near_only`` a point counts as on the ground only where its
+        disparity is at least ``_ground_seed_min_disparity`` (farther, the ground test reads the
+        matcher's noise and the blur of a far car's bottom edge into the road below it)."""
         h, w = ground.shape
         xi = np.clip(np.rint(seeds[:, 0]).astype(np.int64), 0, w - 1)
         yi = np.clip(np.rint(seeds[:, 1]).astype(np.int64), 0, h - 1)
-        return float(ground[yi, xi].mean()) > self.params.ground_max_frac
+        on = ground[yi, xi]
+        p = self.params
+        if p.ground_group_near_only and depth_m is not None:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                d = self.rig.f_px * self.rig.baseline_m / np.asarray(depth_m, np.float64)
+            on = on & (d >= self._ground_seed_min_disparity())
+        return float(on.mean()) > p.ground_max_frac
 
     def _object(self, tr: Track) -> TrackedObject:
         w, h = self.rig.image_size

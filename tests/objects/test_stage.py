@@ -288,6 +288,26 @@ def test_box_seeds_leave_out_only_ground_seeds_outside_the_mask():
     assert ObjectTracker._box_seeds(seeds, labels, 2, ground, d, 1.0).tolist() == [True, True, False, True]
 
 
+def test_far_points_on_ground_like_pixels_do_not_drop_a_group():
+    # a far car's bottom corners lie on pixels the gradient test calls ground (the matcher's blur
+    # of its lower edge into the road): with ground_group_near_only only points near enough for
+    # the test to mean something (``_ground_seed_min_disparity``) count towards ground_max_frac
+    ground = np.ones((240, 320), bool)
+    seeds = np.array([[150.0, 100.0], [170.0, 102.0], [160.0, 90.0]])
+    fb = synth.F_PX * synth.BASELINE_M
+    near_only = ObjectTracker(synth.rig(), ObjectParams(ground_group_near_only=True))
+    d_min = near_only._ground_seed_min_disparity()
+    far_m = np.full(3, fb / (0.5 * d_min))
+    near_m = np.full(3, fb / (2.0 * d_min))
+    assert not near_only._on_ground(seeds, ground, far_m)
+    assert near_only._on_ground(seeds, ground, near_m)
+    assert near_only._on_ground(seeds, ground, np.r_[near_m[:2], far_m[2]])   # 2 of 3 still > 0.5
+    assert not near_only._on_ground(seeds, ground, np.r_[near_m[0], far_m[1:]])
+    every = ObjectTracker(synth.rig(), ObjectParams(ground_group_near_only=False))
+    assert every._on_ground(seeds, ground, far_m) and every._on_ground(seeds, ground)
+    assert not near_only._on_ground(seeds, np.zeros_like(ground), near_m)
+
+
 def test_ground_seed_disparity_bound_follows_the_height_precision():
     p = ObjectParams(ground_seed_sigmas=1.5)
     d_min = ObjectTracker(synth.rig(), p)._ground_seed_min_disparity()
