@@ -24,6 +24,19 @@ def _row_samples(img, x, y, count, out):
         out[c] = (1.0 - ay) * top + ay * bottom
 
 
+@njit(nogil=True, cache=True, inline="always")
+def _window_samples(img, x_left, y, half, strip, out):
+    """out[k] = img bilinear over the (2·half + 1)² window whose top-left sample is (x_left,
+    y − half), row by row (k = row · side + column); strip: a (≥ side,) scratch row."""
+    side = 2 * half + 1
+    k = 0
+    for v in range(-half, half + 1):
+        _row_samples(img, x_left, y + v, side, strip)
+        for c in range(side):
+            out[k] = strip[c]
+            k += 1
+
+
 @njit(nogil=True, cache=True)
 def refine_disparities(left, right, pts, d0, half, max_iterations, epsilon_px, max_change_px):
     """((N,) float64 disparity px, (N,) float64 its 1-sigma px) of points pts (N, 2) px of the
@@ -45,6 +58,7 @@ def refine_disparities(left, right, pts, d0, half, max_iterations, epsilon_px, m
     d_out = np.full(n, np.nan)
     s_out = np.full(n, np.nan)
     tmpl = np.empty(m)
+    win = np.empty(m)
     strip = np.empty(side + 2)
     for i in range(n):
         x = pts[i, 0]
@@ -55,14 +69,10 @@ def refine_disparities(left, right, pts, d0, half, max_iterations, epsilon_px, m
         if x - half < 0.0 or x + half >= w - 1 or y - half < 0.0 or y + half >= h - 1:
             continue
         # template and its mean / spread
-        k = 0
+        _window_samples(left, x - half, y, half, strip, tmpl)
         mt = 0.0
-        for v in range(-half, half + 1):
-            _row_samples(left, x - half, y + v, side, strip)
-            for c in range(side):
-                tmpl[k] = strip[c]
-                mt += tmpl[k]
-                k += 1
+        for k in range(m):
+            mt += tmpl[k]
         mt /= m
         vt = 0.0
         for k in range(m):
@@ -75,26 +85,18 @@ def refine_disparities(left, right, pts, d0, half, max_iterations, epsilon_px, m
         first = True
         s2 = 0.0
         hdd = 0.0
-        h00 = 0.0
-        h01 = 0.0
-        h02 = 0.0
-        h11 = 0.0
-        h12 = 0.0
-        h22 = 0.0
         for it in range(max_iterations + 1):
             xr = x - d
             if xr - half - 1.0 < 0.0 or xr + half + 1.0 >= w - 1:
                 ok = False
                 break
             if first:  # photometric start: match the window's mean and spread
+                _window_samples(right, xr - half, y, half, strip, win)
                 mr = 0.0
                 vr = 0.0
-                for v in range(-half, half + 1):
-                    _row_samples(right, xr - half, y + v, side, strip)
-                    for c in range(side):
-                        r = strip[c]
-                        mr += r
-                        vr += r * r
+                for k in range(m):
+                    mr += win[k]
+                    vr += win[k] * win[k]
                 mr /= m
                 vr = vr - m * mr * mr
                 if vr <= 0.0:
@@ -159,14 +161,11 @@ def refine_disparities(left, right, pts, d0, half, max_iterations, epsilon_px, m
                 if xr - half - 1.0 < 0.0 or xr + half + 1.0 >= w - 1:
                     ok = False
                     break
+                _window_samples(right, xr - half, y, half, strip, win)
                 s2 = 0.0
-                k = 0
-                for v in range(-half, half + 1):
-                    _row_samples(right, xr - half, y + v, side, strip)
-                    for c in range(side):
-                        e = a * strip[c] + b - tmpl[k]
-                        s2 += e * e
-                        k += 1
+                for k in range(m):
+                    e = a * win[k] + b - tmpl[k]
+                    s2 += e * e
                 break
         if not ok or not (0.5 <= a <= 2.0) or not abs(d - d0[i]) <= max_change_px:
             continue
