@@ -184,6 +184,9 @@ class ObjectScores:
     nearest_miss_ranked: int = 0    # ... with it reported but another named nearest
     startup_nearest_frames: int = 0  # nearest frames within startup_s of the clip's first frame
     startup_nearest_misses: int = 0  # ... and misses among them
+    startup_tp: int = 0             # tp, fp and fn of the frames within startup_s of the clip's first frame
+    startup_fp: int = 0
+    startup_fn: int = 0
 
     def __add__(self, o: "ObjectScores") -> "ObjectScores":
         """Pooled scores: every field is a count, a duration or a tuple of samples, so each adds."""
@@ -205,6 +208,25 @@ class ObjectScores:
     def f1(self):
         d = 2 * self.tp + self.fp + self.fn
         return 2 * self.tp / d if d else None
+
+    @property
+    def precision_after_startup(self):
+        """Precision, recall and F1 over the frames after each clip's start-up (``startup_s``):
+        the steady state, without the frames in which an object in view from a clip's first frame
+        cannot yet have been found (the motion window, the evidence and the confirmation fill)."""
+        tp, fp = self.tp - self.startup_tp, self.fp - self.startup_fp
+        return tp / (tp + fp) if tp + fp else None
+
+    @property
+    def recall_after_startup(self):
+        tp, fn = self.tp - self.startup_tp, self.fn - self.startup_fn
+        return tp / (tp + fn) if tp + fn else None
+
+    @property
+    def f1_after_startup(self):
+        tp = self.tp - self.startup_tp
+        d = 2 * tp + self.fp - self.startup_fp + self.fn - self.startup_fn
+        return 2 * tp / d if d else None
 
     @property
     def nearest_hit_rate(self):
@@ -257,6 +279,10 @@ class ObjectScores:
                 "startup_nearest_frames": self.startup_nearest_frames,
                 "startup_nearest_misses": self.startup_nearest_misses,
                 "nearest_hit_rate_after_startup": r(self.nearest_hit_rate_after_startup),
+                "f1_after_startup": r(self.f1_after_startup),
+                "precision_after_startup": r(self.precision_after_startup),
+                "recall_after_startup": r(self.recall_after_startup),
+                "startup_tp": self.startup_tp, "startup_fp": self.startup_fp, "startup_fn": self.startup_fn,
                 "median_depth_error_rel": r(self.median_depth_error_rel),
                 "median_velocity_error_mps": r(self.median_velocity_error_mps),
                 "false_alarms": self.false_alarms, "false_alarms_per_min": r(self.false_alarms_per_min),
@@ -298,13 +324,15 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
     tp = sum(len(m.matches) for m in matches)
     fp = sum(len(m.fp) for m in matches)
     fn = sum(len(m.fn) for m in matches)
+    in_startup = [fr.t_s - frames[0].t_s < params.startup_s for fr in frames] if frames else []
+    startup_counts = [sum(len(getattr(m, k)) for m, st in zip(matches, in_startup) if st)
+                      for k in ("matches", "fp", "fn")]
     near = [m.nearest_hit for m in matches if m.nearest_hit is not None]
     miss_kinds = [0, 0, 0]  # nothing reported, others reported, reported but not named nearest
     startup_n = startup_miss = 0
-    for fr, m in zip(frames, matches):
+    for fr, startup, m in zip(frames, in_startup, matches):
         if m.nearest_hit is None:
             continue
-        startup = fr.t_s - frames[0].t_s < params.startup_s
         startup_n += startup
         if m.nearest_hit:
             continue
@@ -372,5 +400,6 @@ def score_objects(frames: Sequence[FrameRecord], duration_s: float,
                           missed_approaching=len(approached - set(warned_ttc)),
                           nearest_miss_nothing=miss_kinds[0], nearest_miss_others=miss_kinds[1],
                           nearest_miss_ranked=miss_kinds[2], startup_nearest_frames=startup_n,
-                          startup_nearest_misses=startup_miss)
+                          startup_nearest_misses=startup_miss, startup_tp=startup_counts[0],
+                          startup_fp=startup_counts[1], startup_fn=startup_counts[2])
     return scores, matches

@@ -13,7 +13,8 @@ class EvalParams:
     warn_range_m: float = 10.0        # warning delay: from a GT object first within this range, m
     approach_speed_mps: float = 0.3   # GT approaching when its range decreases faster than this, m/s
     approach_band_mps: float = 0.15   # GT range rates within ± this of the threshold are not scored
-    startup_s: float = 1.0            # nearest-object misses within this long of a clip's first frame are
-                                      # also counted apart: motion needs frames before anything can be
-                                      # reported (a live run starts once; every clip starts afresh)
+    startup_s: float = 1.0            # nearest-object misses, and the object tp / fp / fn, within this long
+                                      # of a clip's first frame are also counted apart: motion needs frames
+                                      # before anything can be reported (a live run starts once; every
+                                      # clip starts afresh)
     pixel_min_f: float = 0.25         # a mask segment matches a GT segment when their F >= this

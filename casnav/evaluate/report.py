@@ -252,8 +252,26 @@ def nearest_line(summary: dict, params: EvalParams = EvalParams()) -> str | None
     return line
 
 
+def startup_line(summary: dict, params: EvalParams = EvalParams()) -> str | None:
+    """One line on the object metrics after the clips' start-up (``startup_s``): F1, P and R
+    over the later frames, and how many of the misses fell into the start-up (None when no
+    frame after it is scored)."""
+    o = summary["overall"]["objects"]
+    if o["f1_after_startup"] is None:
+        return None
+    return (f"after the first {params.startup_s:g} s of each clip: F1 {o['f1_after_startup']:.3f} "
+            f"(P {_fmt(o['precision_after_startup'])}, R {_fmt(o['recall_after_startup'])}); "
+            f"{o['startup_fn']} of the {o['fn']} missed object-frames and {o['startup_fp']} of the "
+            f"{o['fp']} false ones fell into the start-up")
+
+
+def _fmt(v) -> str:
+    return "-" if v is None else f"{v:.3f}"
+
+
 def scores_text(summary: dict) -> str:
-    """What the commands print of a summary: the table, then the hazard line when any approached
-    and the nearest-object line when it missed any frame."""
-    lines = [format_table(summary), hazard_line(summary), nearest_line(summary)]
+    """What the commands print of a summary: the table, the object metrics after the start-up,
+    then the hazard line when any approached and the nearest-object line when it missed any
+    frame."""
+    lines = [format_table(summary), startup_line(summary), hazard_line(summary), nearest_line(summary)]
     return "\n".join(x for x in lines if x)

@@ -195,6 +195,34 @@ def test_nearest_misses_by_kind_and_in_the_start_up():
     assert s0.startup_nearest_frames == 0 and s0.nearest_hit_rate_after_startup == s0.nearest_hit_rate
 
 
+def test_object_scores_after_the_start_up():
+    # the same 20 frames: in the first 0.5 s (frames 0-4) frames 0-3 report nothing (2 misses
+    # each) and frame 4 the walker only (1 miss); a false detection in frame 2 and in frame 12
+    frames = []
+    for k in range(20):
+        t = k / FPS
+        walker, car = walker_and_car(t, 4.0)
+        dw, dc = det(11, walker.box, walker.depth_m), det(12, car.box, car.depth_m, approaching=True)
+        d = () if k < 4 else (dw,) if k < 6 else (dw, dc)
+        if k in (2, 12):
+            d = d + (det(13, (280, 10, 300, 40), 9.0),)
+        frames.append(FrameRecord(k, t, (walker, car), d, None))
+    s, _ = score_objects(frames, 2.0, EvalParams(startup_s=0.5))
+    assert (s.tp, s.fp, s.fn) == (30, 2, 10)
+    assert (s.startup_tp, s.startup_fp, s.startup_fn) == (1, 1, 9)
+    # after it: frame 5 (walker only: 1 tp, 1 fn) and frames 6-19 (2 tp each), one false alarm
+    assert s.precision_after_startup == pytest.approx(29 / 30)
+    assert s.recall_after_startup == pytest.approx(29 / 30)
+    assert s.f1_after_startup == pytest.approx(58 / 60)
+    assert s.f1 < s.f1_after_startup
+    d = (s + s).to_dict()
+    assert (d["startup_tp"], d["startup_fp"], d["startup_fn"]) == (2, 2, 18)
+    assert d["f1_after_startup"] == pytest.approx(round(58 / 60, 4))
+    # with no start-up window every frame is after it
+    s0, _ = score_objects(frames, 2.0, EvalParams(startup_s=0.0))
+    assert s0.startup_tp == s0.startup_fp == s0.startup_fn == 0 and s0.f1_after_startup == s0.f1
+
+
 def test_velocity_error_over_matches_that_report_a_velocity():
     # GT moves at (1, 0, -2) m/s; the detector reports (1, 0, -1) (error 1 m/s) in frames 0-9,
     # (1, 0, -2) (exact) in 10-14, and no velocity yet (None) in 15-19, which are not counted

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from casnav.cli import main
-from casnav.evaluate.report import evaluate_clip, format_table, hazard_line, nearest_line, summarize
+from casnav.evaluate.report import evaluate_clip, format_table, hazard_line, nearest_line, startup_line, summarize
 from casnav.io.clip import ClipWriter
 from casnav.rig import Rig
 from casnav.types import FrameGT, FrameResult, GTObject, StereoFrame, TrackedObject
@@ -190,6 +190,20 @@ def test_hazard_line_says_how_many_approached_and_the_worst_warning():
                     "reported: worst 3.51 s, median 5.28 s")
     line = hazard_line(summary(approaching_objects=2, missed_approaching=2))
     assert line == "approaching objects: 2, reported while approaching: 0 (MISSED 2)"
+
+
+def test_startup_line_gives_the_scores_after_the_start_up():
+    def summary(**o):
+        base = {"f1_after_startup": None, "precision_after_startup": None, "recall_after_startup": None,
+                "fn": 0, "fp": 0, "startup_fn": 0, "startup_fp": 0}
+        return {"overall": {"objects": dict(base, **o)}}
+
+    assert startup_line(summary()) is None
+    line = startup_line(summary(f1_after_startup=0.9391, precision_after_startup=0.9673,
+                                recall_after_startup=0.9123, fn=600, fp=68, startup_fn=415, startup_fp=3))
+    assert line == ("after the first 1 s of each clip: F1 0.939 (P 0.967, R 0.912); 415 of the 600 missed "
+                    "object-frames and 3 of the 68 false ones fell into the start-up")
+    assert "(P -, R -)" in startup_line(summary(f1_after_startup=0.0))
 
 
 def test_nearest_line_says_why_the_nearest_object_was_missed():
