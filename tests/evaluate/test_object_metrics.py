@@ -169,17 +169,24 @@ def test_objects_that_do_not_approach_have_no_lead_time():
     assert s.to_dict()["approaching_objects"] == 0 and s.median_warning_ttc_s is None
 
 
-def test_nearest_misses_by_kind_and_in_the_start_up():
-    # 20 frames at 10 fps of a receding walker (nearer, less urgent) and an approaching car:
-    # frames 0-3 nothing reported, 4-5 only the walker, 6-7 both with the walker named nearest,
-    # from 8 on both with the car named nearest
+def _walker_and_car_frames(reported, n=20):
+    """n frames at ``FPS`` of a receding walker (nearer, less urgent) and an approaching car;
+    ``reported(k, walker_det, car_det)`` gives frame k's (detections, nearest id)."""
     frames = []
-    for k in range(20):
+    for k in range(n):
         t = k / FPS
         walker, car = walker_and_car(t, 4.0)
         dw, dc = det(11, walker.box, walker.depth_m), det(12, car.box, car.depth_m, approaching=True)
-        d, nearest = ((), None) if k < 4 else ((dw,), 11) if k < 6 else ((dw, dc), 11 if k < 8 else 12)
+        d, nearest = reported(k, dw, dc)
         frames.append(FrameRecord(k, t, (walker, car), d, nearest))
+    return frames
+
+
+def test_nearest_misses_by_kind_and_in_the_start_up():
+    # 20 frames at 10 fps: frames 0-3 nothing reported, 4-5 only the walker, 6-7 both with the
+    # walker named nearest, from 8 on both with the car named nearest
+    frames = _walker_and_car_frames(lambda k, dw, dc: ((), None) if k < 4 else ((dw,), 11) if k < 6
+                                    else ((dw, dc), 11 if k < 8 else 12))
     s, _ = score_objects(frames, 2.0, EvalParams(startup_s=0.5))
     assert s.nearest_frames == 20 and s.nearest_hits == 12
     assert (s.nearest_miss_nothing, s.nearest_miss_others, s.nearest_miss_ranked) == (4, 2, 2)
@@ -198,15 +205,11 @@ def test_nearest_misses_by_kind_and_in_the_start_up():
 def test_object_scores_after_the_start_up():
     # the same 20 frames: in the first 0.5 s (frames 0-4) frames 0-3 report nothing (2 misses
     # each) and frame 4 the walker only (1 miss); a false detection in frame 2 and in frame 12
-    frames = []
-    for k in range(20):
-        t = k / FPS
-        walker, car = walker_and_car(t, 4.0)
-        dw, dc = det(11, walker.box, walker.depth_m), det(12, car.box, car.depth_m, approaching=True)
+    def reported(k, dw, dc):
         d = () if k < 4 else (dw,) if k < 6 else (dw, dc)
-        if k in (2, 12):
-            d = d + (det(13, (280, 10, 300, 40), 9.0),)
-        frames.append(FrameRecord(k, t, (walker, car), d, None))
+        return (d + (det(13, (280, 10, 300, 40), 9.0),) if k in (2, 12) else d), None
+
+    frames = _walker_and_car_frames(reported)
     s, _ = score_objects(frames, 2.0, EvalParams(startup_s=0.5))
     assert (s.tp, s.fp, s.fn) == (30, 2, 10)
     assert (s.startup_tp, s.startup_fp, s.startup_fn) == (1, 1, 9)
