@@ -466,6 +466,17 @@ class MotionParams:
     max_prob: float = 0.99             # log-odds ceiling (lets a point that stops moving be released)
     moving_threshold: float = 0.5      # moving_prob above this = moving
     min_track_frames: int = 2          # frames a track must span before it is judged
+    clean_reference: bool = True       # judge a track from its oldest window frame off a depth edge, when it has one
+    clean_reference_min_frames: int = 4  # ... spanning at least this many frames up to now (tracker.reference_columns)
+    # (session 34: a far car's corners born on its outline were judged across the contour, along
+    # which the car moved, for as long as their birth frame stayed in the window. F1 / false-positive
+    # object frames against the oldest frame for all, street sim 320x240: 101+102 0.837 / 19 ->
+    # 0.834 / 17, 103+104 0.892 / 26 -> 0.892 / 24, 105+106 0.878 / 8 -> 0.884 / 9, 201+202 0.859 /
+    # 15 -> 0.866 / 9; 640x400 0.896 / 33 -> 0.907 / 16, 0.935 / 9 -> 0.935 / 9, 0.915 / 20 -> 0.928
+    # / 10, 0.937 / 0 -> 0.938 / 1; planar renderer 311+312 0.901 -> 0.899, unseen 301+302 0.916 ->
+    # 0.916 (320x240) and 0.892 -> 0.894 (640x400); every static clip as before. Spans of 2 / 3 / 6
+    # frames at 320x240: 0.823 / 0.891 / 0.880 / 0.862, 0.842 / 0.894 / 0.887 / 0.862, 0.839 / 0.893
+    # / 0.887 / 0.860 -- a same-pace walker's outline points then lose most of their depth evidence)
     robust_reference: bool = False     # also judge from the frame midway in the window; the smaller residual counts
                                        # (session 15, on: F1 0.794 / 0.846 -> 0.615 / 0.715 on 320x240 101+102 / 105+106,
                                        # recall 0.681 -> 0.451 on 101+102; the static-walk event of 105 goes)
@@ -525,6 +536,7 @@ class MotionParams:
             ("refine_max_points", 3, False), ("min_depth_m", 0.0, True),
             ("neighbour_radius_m", 0.0, False), ("neighbour_disparity_sigmas", 0.0, False),
             ("moving_sigma_ratio", 1.0, True), ("max_frame_evidence", 0.0, True), ("min_track_frames", 1, False),
+            ("clean_reference_min_frames", 2, False),
         )
         for name, low, strict in ranges:
             v = getattr(self, name)

@@ -170,14 +170,21 @@ def near_window_start(window_frames: int, params: MotionParams) -> int:
     return window_frames - nw if 0 < nw < window_frames else 0
 
 
-def reference_columns(usable: np.ndarray, disparity_px: np.ndarray, params: MotionParams) -> np.ndarray:
+def reference_columns(usable: np.ndarray, disparity_px: np.ndarray, params: MotionParams,
+                      on_edge: np.ndarray | None = None) -> np.ndarray:
     """(N,) int64 window column each track is judged from, -1 = not judged.
 
     usable: (N, W-1) bool, the window frames usable as each track's reference (column W-1 is the
     current frame); disparity_px: (N,) current disparity, px (NaN = none). A track is judged from
     its oldest usable frame, and only when that spans at least ``min_track_frames``; a near
     track (disparity not below ``far_disparity_px``, or unknown) from one of its last
-    ``near_window_frames`` frames only (0 = the whole window for all)."""
+    ``near_window_frames`` frames only (0 = the whole window for all).
+
+    on_edge: (N, W-1) bool, the track lay on a depth edge in that frame (None = not known). With
+    ``clean_reference``, a track is judged from its oldest allowed frame off an edge instead,
+    when that frame still spans ``clean_reference_min_frames``: there its depth is its own, so
+    it is judged in x, y and disparity, while from an edge frame only its image motion across
+    the contour can be (a car's corner born on its outline and moving along it looked static)."""
     p = params
     W = usable.shape[1] + 1
     ok = usable
@@ -187,6 +194,11 @@ def reference_columns(usable: np.ndarray, disparity_px: np.ndarray, params: Moti
         near = ~(np.asarray(disparity_px) < p.far_disparity_px)
         ok[near, :first] = False
     ref = np.where(ok.any(axis=1), ok.argmax(axis=1), -1)
+    if on_edge is not None and p.clean_reference:
+        clean = ok & ~on_edge
+        clean[:, W - max(p.min_track_frames, p.clean_reference_min_frames) + 1:] = False
+        has = clean.any(axis=1)
+        ref[has] = clean[has].argmax(axis=1)
     ref[(ref >= 0) & (W - ref < p.min_track_frames)] = -1
     return ref.astype(np.int64)
 
@@ -475,7 +487,7 @@ class MotionTracker:
         if n == 0 or self.last_fit is None:
             return _Fit(r2, dof)
         usable = self._usable_columns()
-        ref = reference_columns(usable, win.disparity_px[:, -1], self.params)
+        ref = reference_columns(usable, win.disparity_px[:, -1], self.params, win.on_edge[:, :-1])
         r2, dof = self._residuals_from(ref)
         if self.params.robust_reference:
             mid = np.where(ref >= 0, (ref + win.W - 1) // 2, -1)

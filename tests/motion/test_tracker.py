@@ -149,6 +149,32 @@ def test_far_points_are_judged_over_the_whole_window_near_ones_over_their_last_f
     assert reference_columns(usable[4:5], disparity[4:5], MotionParams(min_track_frames=3)).tolist() == [-1]
 
 
+def test_a_track_born_on_a_depth_edge_is_judged_from_its_oldest_frame_off_it():
+    from casnav.motion.tracker import reference_columns
+
+    p = MotionParams(window_frames=10, near_window_frames=0, min_track_frames=2, clean_reference_min_frames=4)
+    usable = np.ones((4, 9), bool)
+    on_edge = np.zeros((4, 9), bool)
+    on_edge[0, :3] = True   # on an edge in its first three frames: judged from the fourth (spans 7 frames)
+    on_edge[1, :7] = True   # off the edge only in its last two frames before now: too short, the oldest frame
+    on_edge[2, :] = True    # always on an edge: the oldest frame (judged across the contour)
+    on_edge[3, 1:] = True   # off the edge at its oldest frame: that one
+    disparity = np.full(4, 0.5)
+    assert reference_columns(usable, disparity, p, on_edge).tolist() == [3, 0, 0, 0]
+    # the boundary of the span: column 6 spans frames 6..9, four frames
+    on_edge[1, 6] = False
+    assert reference_columns(usable, disparity, p, on_edge).tolist()[1] == 6
+    # a near track keeps to its near window: its clean frame must lie inside it
+    near = MotionParams(window_frames=10, near_window_frames=6, far_disparity_px=1.1, clean_reference_min_frames=4)
+    on_edge[:] = False
+    on_edge[0, 4:] = True  # off the edge only before its near window
+    assert reference_columns(usable[:1], np.array([5.0]), near, on_edge[:1]).tolist() == [4]
+    # off, or without the edge flags: the oldest usable frame
+    assert reference_columns(usable, disparity, MotionParams(window_frames=10, near_window_frames=0,
+                                                             clean_reference=False), on_edge).tolist() == [0, 0, 0, 0]
+    assert reference_columns(usable, disparity, p).tolist() == [0, 0, 0, 0]
+
+
 def test_columns_only_far_tracks_use_take_the_chained_motion_without_a_refit(monkeypatch):
     import casnav.motion.tracker as T
 

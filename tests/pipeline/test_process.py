@@ -71,8 +71,10 @@ def test_a_noisier_camera_gets_a_wider_tracker_noise_instead_of_false_objects():
     """The crossing of seed 102 with 4 DN of sensor noise instead of the sim's 2 (a dim street
     at a higher gain): LK errs more in the weaker corners, and with the tracker noise of a clean
     image they looked like movers (37 true and 10 false reports in 60 frames when this test was
-    written; 45 / 11 since session 30's thin-structure judgement). Scaled by the measured noise
-    (MotionParams.sigma_track_ref_noise_dn), the clip scores as at 2 DN (44 / 0; 45 / 0)."""
+    written; 45 / 11 since session 30's thin-structure judgement; 41 / 1 since tracks born on a
+    depth edge are judged from a later frame off it, ``clean_reference``, and 41 / 5 without it).
+    Scaled by the measured noise (MotionParams.sigma_track_ref_noise_dn), the clip scores as at
+    2 DN (44 / 0; 45 / 0)."""
     from dataclasses import replace
 
     from casnav.config import Config
@@ -102,7 +104,10 @@ def test_a_noisier_camera_gets_a_wider_tracker_noise_instead_of_false_objects():
     tp, fp = reports(cfg)
     assert tp >= 40 and fp == 0, (tp, fp)
     tp0, fp0 = reports(replace(cfg, motion=replace(cfg.motion, sigma_track_ref_noise_dn=0.0)))
-    assert fp0 >= 5 and tp0 <= tp, (tp0, fp0)
+    assert fp0 > fp and tp0 < tp, (tp0, fp0)
+    # without the clean reference frames as well, the false objects are many
+    tp1, fp1 = reports(replace(cfg, motion=replace(cfg.motion, sigma_track_ref_noise_dn=0.0, clean_reference=False)))
+    assert fp1 >= 5 and tp1 < tp, (tp1, fp1)
 
 
 def test_a_static_walk_past_thin_poles_raises_no_object():
