@@ -196,7 +196,7 @@ def reference_columns(usable: np.ndarray, disparity_px: np.ndarray, params: Moti
     ref = np.where(ok.any(axis=1), ok.argmax(axis=1), -1)
     if on_edge is not None and p.clean_reference:
         clean = ok & ~on_edge
-        clean[:, W - max(p.min_track_frames, p.clean_reference_min_frames) + 1:] = False
+        clean[:, max(W - max(p.min_track_frames, p.clean_reference_min_frames) + 1, 0):] = False
         has = clean.any(axis=1)
         ref[has] = clean[has].argmax(axis=1)
     ref[(ref >= 0) & (W - ref < p.min_track_frames)] = -1

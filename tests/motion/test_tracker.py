@@ -173,6 +173,10 @@ def test_a_track_born_on_a_depth_edge_is_judged_from_its_oldest_frame_off_it():
     assert reference_columns(usable, disparity, MotionParams(window_frames=10, near_window_frames=0,
                                                              clean_reference=False), on_edge).tolist() == [0, 0, 0, 0]
     assert reference_columns(usable, disparity, p).tolist() == [0, 0, 0, 0]
+    # a window shorter than the span asked for: never a clean frame instead
+    short = MotionParams(window_frames=4, near_window_frames=0, clean_reference_min_frames=6)
+    edge3 = np.array([[True, False, False]])
+    assert reference_columns(np.ones((1, 3), bool), np.array([0.5]), short, edge3).tolist() == [0]
 
 
 def test_columns_only_far_tracks_use_take_the_chained_motion_without_a_refit(monkeypatch):
