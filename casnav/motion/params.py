@@ -476,7 +476,8 @@ class MotionParams:
     # / 10, 0.937 / 0 -> 0.938 / 1; planar renderer 311+312 0.901 -> 0.899, unseen 301+302 0.916 ->
     # 0.916 (320x240) and 0.892 -> 0.894 (640x400); every static clip as before. Spans of 2 / 3 / 6
     # frames at 320x240: 0.823 / 0.891 / 0.880 / 0.862, 0.842 / 0.894 / 0.887 / 0.862, 0.839 / 0.893
-    # / 0.887 / 0.860 -- a same-pace walker's outline points then lose most of their depth evidence)
+    # / 0.887 / 0.860 -- a same-pace walker's outline points then lose most of their depth evidence;
+    # 3 frames at 640x400: 0.902 / 0.935 / 0.918 / 0.932)
     robust_reference: bool = False     # also judge from the frame midway in the window; the smaller residual counts
                                        # (session 15, on: F1 0.794 / 0.846 -> 0.615 / 0.715 on 320x240 101+102 / 105+106,
                                        # recall 0.681 -> 0.451 on 101+102; the static-walk event of 105 goes)
