@@ -83,12 +83,14 @@ def _covs(n, sigma_px, cov0, cov1):
     return c0, c1
 
 
-def outlier_log_density(geom: StereoGeometry, dof: np.ndarray, min_depth_m: float) -> np.ndarray:
-    """(N,) log density of the outliers' uniform distribution: over the image, and over the
-    disparity range [0, f·B/min_depth_m] where the disparity is measured (dof 3)."""
+def outlier_log_density(geom: StereoGeometry, dof: int, min_depth_m: float) -> float:
+    """Log density of the outliers' uniform distribution for a point of ``dof`` components: over
+    the image, and over the disparity range [0, f·B/min_depth_m] where the disparity is measured
+    (dof 3)."""
     lo = -np.log(float(geom.width) * float(geom.height))
-    d_range = geom.fB / float(min_depth_m)
-    return np.where(np.asarray(dof) == 3, lo - np.log(d_range), lo).astype(np.float64)
+    if dof == 3:
+        lo = lo - np.log(geom.fB / float(min_depth_m))
+    return float(lo)
 
 
 def rotation_vector_to_matrix(w: np.ndarray) -> np.ndarray:
@@ -121,7 +123,7 @@ def fit_stereo_motion(obs0: np.ndarray, obs1: np.ndarray, sd0: np.ndarray, sd1: 
     R0, t0 = (np.eye(3), np.zeros(3)) if prior is None else prior
     R0 = np.ascontiguousarray(R0, np.float64)
     t0 = np.ascontiguousarray(t0, np.float64)
-    log_out = outlier_log_density(geom, np.full(n, 3), min_depth_m)
+    log_out = np.full(n, outlier_log_density(geom, 3, min_depth_m))
     samples = draw_samples(rng, n, 3, max_samples)
     f, cx, cy, fB = geom.f_px, geom.cx, geom.cy, geom.fB
     cov0, cov1 = _covs(n, sigma_px, cov0, cov1)
@@ -152,7 +154,7 @@ def refine_stereo_motion(R: np.ndarray, t: np.ndarray, obs0: np.ndarray, obs1: n
     if n < 3:
         return None
     cov0, cov1 = _covs(n, sigma_px, cov0, cov1)
-    log_out = outlier_log_density(geom, np.full(n, 3), min_depth_m)
+    log_out = np.full(n, outlier_log_density(geom, 3, min_depth_m))
     R, t, _, _, _, _ = K.refine_rigid(np.ascontiguousarray(R, np.float64), np.ascontiguousarray(t, np.float64),
                                       obs0, obs1, np.ascontiguousarray(sd0, np.float64),
                                       np.ascontiguousarray(sd1, np.float64), cov0, cov1, geom.f_px, geom.cx,
@@ -171,7 +173,7 @@ def refine_window_motion(R: np.ndarray, t: np.ndarray, c: int, xy: np.ndarray, d
     cov_px2 (N, W, 3) px²; every selected track must have finite positions and disparities in
     both columns (``_mlesac_kernels.refit_selection``). The same motion as gathering the rows
     into ``refine_stereo_motion``. Returns (R, t)."""
-    log_out = float(outlier_log_density(geom, np.full(1, 3), min_depth_m)[0])
+    log_out = outlier_log_density(geom, 3, min_depth_m)
     return K.refit_from_column(np.ascontiguousarray(R, np.float64), np.ascontiguousarray(t, np.float64), int(c),
                                xy, disparity_px, sigma_disparity_px, cov_px2, np.ascontiguousarray(rows, np.int64),
                                geom.f_px, geom.cx, geom.cy, geom.fB, log_out, int(em_iterations),

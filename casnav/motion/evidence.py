@@ -46,7 +46,7 @@ def frame_log_likelihood_ratio(r2: np.ndarray, dof: np.ndarray, moving_sigma_rat
     k = float(moving_sigma_ratio)
     r2 = np.asarray(r2, np.float64)
     llr = -np.asarray(dof, np.float64) * np.log(k) + 0.5 * r2 * (1.0 - 1.0 / (k * k))
-    llr = np.clip(llr, -max_frame_evidence, max_frame_evidence)
+    llr = np.minimum(np.maximum(llr, -max_frame_evidence), max_frame_evidence)  # np.clip, cheaper per call
     return np.where(np.isfinite(r2), llr, 0.0)
 
 
@@ -98,7 +98,7 @@ class TrackEvidence:
         if self._ids.size and track_ids.size:
             order = np.argsort(self._ids)
             sid = self._ids[order]
-            pos = np.clip(np.searchsorted(sid, track_ids), 0, sid.size - 1)
+            pos = np.minimum(np.searchsorted(sid, track_ids), sid.size - 1)
             known = sid[pos] == track_ids
             out[known] = self._L[order][pos[known]]
         return out
@@ -122,10 +122,10 @@ class TrackEvidence:
         if prior is None:
             L[new] = _logit(p.prior_moving)
         else:
-            pr = np.clip(np.asarray(prior, np.float64)[new], p.min_prob, p.max_prob)
+            pr = np.minimum(np.maximum(np.asarray(prior, np.float64)[new], p.min_prob), p.max_prob)
             L[new] = np.log(pr / (1.0 - pr))
         L = L + frame_log_likelihood_ratio(r2, dof, p.moving_sigma_ratio, p.max_frame_evidence)
-        L = np.clip(L, _logit(p.min_prob), _logit(p.max_prob))
+        L = np.minimum(np.maximum(L, _logit(p.min_prob)), _logit(p.max_prob))
         self._ids = track_ids.copy()
         self._L = L
         return 1.0 / (1.0 + np.exp(-L))

@@ -125,7 +125,8 @@ def texture_disparity_sigma(gray: np.ndarray, pts: np.ndarray, window_px: int, f
     sn = image_noise_sigma(gray)
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.sqrt(2.0) * sn / np.sqrt(g[:, 0])
-    return np.fmax(np.nan_to_num(s, nan=np.inf, posinf=np.inf), floor_px)
+    s[np.isnan(s)] = np.inf  # no texture and no noise (0/0): unbounded, as no texture is
+    return np.maximum(s, floor_px)
 
 
 def lk_window_mrad(params: MotionParams, f_px: float) -> float:
@@ -192,7 +193,7 @@ def reference_columns(usable: np.ndarray, disparity_px: np.ndarray, params: Moti
     if first > 0:
         ok = usable.copy()
         near = ~(np.asarray(disparity_px) < p.far_disparity_px)
-        ok[near, :first] = False
+        ok[:, :first] &= ~near[:, None]
     ref = np.where(ok.any(axis=1), ok.argmax(axis=1), -1)
     if on_edge is not None and p.clean_reference:
         clean = ok & ~on_edge
@@ -358,8 +359,9 @@ class MotionTracker:
         if sz is None or pts.shape[0] == 0:
             return s
         h, w = sz.shape
-        xi = np.clip(np.rint(pts[:, 0]).astype(np.int64), 0, w - 1)
-        yi = np.clip(np.rint(pts[:, 1]).astype(np.int64), 0, h - 1)
+        # np.minimum(np.maximum()) clips like np.clip at a quarter of its call cost here
+        xi = np.minimum(np.maximum(np.rint(pts[:, 0]).astype(np.int64), 0), w - 1)
+        yi = np.minimum(np.maximum(np.rint(pts[:, 1]).astype(np.int64), 0), h - 1)
         with np.errstate(invalid="ignore"):
             from_map = sz[yi, xi] * d * d / np.float32(self.geom.fB)
         ok = np.isfinite(from_map) & (from_map > 0)
