@@ -119,10 +119,14 @@ def test_faults_give_status_events_and_recovery():
     assert stats.corrupt == 2 and stats.reconnects == 1
     assert src.injected["reopen_refused"] >= 2         # it retried while the camera was away
     assert stats.frames_in == 119                      # every frame but the one lost in the unplug
-    # the paced stream resumes at its rate after each outage (no catch-up burst); at most the
-    # frame held back by the stall and the next one arrive together
-    assert stats.frames_out + stats.dropped == 117 and stats.dropped <= 2    # ... minus the two corrupt ones
-    assert proc.indices[-1] == 119 and len([i for i in proc.indices if i > 80]) >= 35  # resumed
+    # the paced stream resumes at its rate after each outage (no catch-up burst): a backlog
+    # released after the 0.3 s unplug alone would be ~15 frames at 50 fps, dropped but for the
+    # last. On a quiet machine at most the frame held back by the stall and the next one arrive
+    # together (2 drops); a machine loaded by other jobs starves the processing thread for a
+    # few more (3-4 seen with five busy processes on two cores)
+    max_drops = 6
+    assert stats.frames_out + stats.dropped == 117 and stats.dropped <= max_drops  # ... minus the two corrupt ones
+    assert proc.indices[-1] == 119 and len([i for i in proc.indices if i > 80]) >= 39 - max_drops  # resumed
     t_lost, t_back = camera[0][0], camera[1][0]
     assert 0.25 <= t_back - t_lost <= 0.6
     t_stall, t_resume = camera[2][0], camera[3][0]
