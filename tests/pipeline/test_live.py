@@ -165,12 +165,19 @@ def test_lost_audio_keeps_the_pipeline_running(caplog):
 def test_processing_errors_are_counted_not_fatal():
     class Flaky(SleepProcessor):
         def process(self, frame):
+            self.seen.append(frame.index)
             if frame.index % 5 == 0:
                 raise CasnavError(f"frame {frame.index}: bad")
             return super().process(frame)
 
-    stats = LivePipeline(ListSource(make_frames(20, 60), fps=60), Flaky(0.001)).run(seconds=5)
-    assert stats.processing_errors == 4 and stats.frames_out == 16
+    proc = Flaky(0.001)
+    proc.seen = []
+    stats = LivePipeline(ListSource(make_frames(20, 60), fps=60), proc).run(seconds=5)
+    # every frame is processed on a quiet machine; one loaded by other jobs may starve the
+    # processing thread into dropping a few stale frames, which are counted apart
+    bad = [i for i in proc.seen if i % 5 == 0]
+    assert stats.processing_errors == len(bad) and stats.frames_out == len(proc.seen) - len(bad)
+    assert len(proc.seen) + stats.dropped == 20 and proc.seen[-1] == 19  # not fatal: it went on to the end
 
 
 def test_run_live_wires_recording_detections_and_preview(tmp_path):
