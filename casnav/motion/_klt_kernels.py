@@ -433,3 +433,40 @@ def select_corners(score, mask, max_corners, quality, min_distance):
         out[m, 1] = y
         m += 1
     return out[:m]
+
+
+@njit(nogil=True, cache=True)
+def patch_means(integral, pts, side):
+    """(N,) float64 mean of an image over the side-wide square (int, px) whose corner is side // 2
+    px above and left of each rounded point pts (N, 2) px (rounded half to even, as np.rint),
+    cut to the image; ``integral``: the image's (H+1, W+1) ``cv2.integral``. An empty cut
+    (a point far outside) gives its sum over area 1, i.e. 0."""
+    h = integral.shape[0] - 1
+    w = integral.shape[1] - 1
+    r0 = side // 2
+    n = pts.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        cx = int(np.rint(pts[i, 0]))
+        cy = int(np.rint(pts[i, 1]))
+        x0 = min(max(cx - r0, 0), w)
+        x1 = min(max(cx - r0 + side, 0), w)
+        y0 = min(max(cy - r0, 0), h)
+        y1 = min(max(cy - r0 + side, 0), h)
+        area = max((x1 - x0) * (y1 - y0), 1)
+        s = integral[y1, x1] - integral[y0, x1] - integral[y1, x0] + integral[y0, x0]
+        out[i] = float(s) / float(area)
+    return out
+
+
+@njit(nogil=True, cache=True)
+def median(values):
+    """The median of values (N,) float64, none NaN, as np.median gives it (even N: the mean of
+    the two middle values, (a + b) / 2; NaN if N = 0)."""
+    v = np.sort(values)
+    n = v.size
+    if n == 0:
+        return np.nan
+    if n % 2:
+        return v[n // 2]
+    return (v[n // 2 - 1] + v[n // 2]) / 2.0

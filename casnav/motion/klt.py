@@ -55,16 +55,8 @@ def flat_noise_sigma(gray: np.ndarray) -> float:
 def patch_means(integral: np.ndarray, points_px: np.ndarray, side_px: int) -> np.ndarray:
     """(N,) float64 mean of the image over the side_px-wide square around each point (N, 2) px,
     cut to the image; ``integral``: the image's (H+1, W+1) ``cv2.integral``."""
-    h, w = integral.shape[0] - 1, integral.shape[1] - 1
-    c = np.rint(np.asarray(points_px, np.float64).reshape(-1, 2)).astype(np.int64)
-    r0 = side_px // 2
-    x0 = np.clip(c[:, 0] - r0, 0, w)
-    x1 = np.clip(c[:, 0] - r0 + side_px, 0, w)
-    y0 = np.clip(c[:, 1] - r0, 0, h)
-    y1 = np.clip(c[:, 1] - r0 + side_px, 0, h)
-    area = np.maximum((x1 - x0) * (y1 - y0), 1)
-    s = integral[y1, x1] - integral[y0, x1] - integral[y1, x0] + integral[y0, x0]
-    return s.astype(np.float64) / area
+    return KK.patch_means(integral, np.ascontiguousarray(np.asarray(points_px, np.float64).reshape(-1, 2)),
+                          int(side_px))
 
 
 def exposure_gain(prev_integral: np.ndarray, integral: np.ndarray, prev_px: np.ndarray, px: np.ndarray,
@@ -79,7 +71,7 @@ def exposure_gain(prev_integral: np.ndarray, integral: np.ndarray, prev_px: np.n
     ok = (a > p.exposure_dark_dn) & (b > p.exposure_dark_dn) & (a < p.exposure_bright_dn) & (b < p.exposure_bright_dn)
     if int(ok.sum()) < p.exposure_min_points:
         return None
-    return float(np.median(a[ok] / b[ok]))
+    return float(KK.median(a[ok] / b[ok]))
 
 
 def _shifted(a: np.ndarray, axis: int, last) -> np.ndarray:

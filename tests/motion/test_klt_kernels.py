@@ -239,3 +239,37 @@ def test_free_mask_equals_dilation_of_the_taken_pixels():
     got = KK.free_mask(20, 20, xi, yi, element, 1)
     np.testing.assert_array_equal(got, ref_free_mask((20, 20), xi, yi, element, 1))
     assert got[10, 8] == 0 and got[10, 12] == 255
+
+
+def ref_patch_means(integral, pts, side):
+    """The numpy version the kernel replaced (clip, gather, divide)."""
+    h, w = integral.shape[0] - 1, integral.shape[1] - 1
+    c = np.rint(np.asarray(pts, np.float64).reshape(-1, 2)).astype(np.int64)
+    r0 = side // 2
+    x0, x1 = np.clip(c[:, 0] - r0, 0, w), np.clip(c[:, 0] - r0 + side, 0, w)
+    y0, y1 = np.clip(c[:, 1] - r0, 0, h), np.clip(c[:, 1] - r0 + side, 0, h)
+    area = np.maximum((x1 - x0) * (y1 - y0), 1)
+    s = integral[y1, x1] - integral[y0, x1] - integral[y1, x0] + integral[y0, x0]
+    return s.astype(np.float64) / area
+
+
+@pytest.mark.parametrize("side", [1, 4, 25])
+def test_patch_means_equal_the_numpy_reference_bit_for_bit(rng, side):
+    import cv2
+
+    img = rng.integers(0, 256, (37, 53), dtype=np.uint8)
+    pts = np.vstack([rng.uniform(-30, 80, (300, 2)), [[0.5, 1.5], [2.5, -0.5], [52.5, 36.5], [-40, -40]]])
+    pts = np.vstack([pts, np.rint(pts[:50]) + 0.5])  # exact halves: rounded to even
+    integral = cv2.integral(img)
+    got = KK.patch_means(integral, pts, side)
+    assert got.dtype == np.float64
+    np.testing.assert_array_equal(got, ref_patch_means(integral, pts, side))
+
+
+def test_median_equals_numpys_bit_for_bit(rng):
+    for n in list(range(1, 12)) + [64, 65, 499]:
+        v = rng.uniform(0.5, 1.5, n) * rng.choice([1.0, 1e-3, 1e3], n)
+        assert KK.median(v) == np.median(v)
+    v = np.array([1.0, 1.0 + 2.0 ** -52])  # a mean of two neighbours that rounds
+    assert KK.median(v) == np.median(v)
+    assert np.isnan(KK.median(np.zeros(0)))
