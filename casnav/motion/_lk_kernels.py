@@ -225,3 +225,46 @@ def window_differences(i_img, i_geom, j_img, j_geom, pts_i, pts_j, win, out):
                       + (1.0 - c) * d * j_img[p + jstride] + c * d * j_img[p + jstride + 1])
                 total += abs(vj - vi)
         out[k] = total / (win * win)
+
+
+SCHARR_SIDE = 3.0  # Scharr's smoothing weights across the derivative: 3, 10, 3
+SCHARR_CENTRE = 10.0
+
+
+@njit(nogil=True, cache=True)
+def scharr_derivatives(image, geom, win, dx, dy):
+    """Fill dx and dy (flat float32, the module doc's layout) with the Scharr derivatives of each
+    level of ``image`` (its padded levels, ``geom`` (levels + 1, 4) int64, padding ``win`` px at
+    the top, left and bottom, at least ``LANES`` + 1 more at the right): d/dx = [-1, 0, 1] across
+    × [3, 10, 3] down at each pixel of a level, d/dy its transpose, taken on the reflected
+    padding, which is ``cv2.Scharr(level, cv2.CV_32F, ...)`` with its BORDER_REFLECT_101 (the
+    values are integers below 2^24, exact in any order of summation), and zeros in the padding.
+    A row is done in vectors of LANES pixels; the last one runs into the right padding, which is
+    zeroed after it."""
+    side = vsplat(SCHARR_SIDE)
+    centre = vsplat(SCHARR_CENTRE)
+    zero = np.float32(0.0)
+    for lev in range(geom.shape[0]):
+        off, stride, lh, lw = geom[lev, 0], geom[lev, 1], geom[lev, 2], geom[lev, 3]
+        end = off + (lh + 2 * win) * stride
+        dx[off:off + win * stride] = zero
+        dy[off:off + win * stride] = zero
+        dx[off + (win + lh) * stride:end] = zero
+        dy[off + (win + lh) * stride:end] = zero
+        for y in range(win, win + lh):
+            row = off + y * stride
+            up = row - stride
+            down = row + stride
+            for x in range(row + win, row + win + lw, LANES):
+                u = up - row + x
+                d = down - row + x
+                vstore(dx, x, vadd(vadd(vmul(vsub(vload(image, u + 1), vload(image, u - 1)), side),
+                                        vmul(vsub(vload(image, x + 1), vload(image, x - 1)), centre)),
+                                   vmul(vsub(vload(image, d + 1), vload(image, d - 1)), side)))
+                vstore(dy, x, vadd(vadd(vmul(vsub(vload(image, d - 1), vload(image, u - 1)), side),
+                                        vmul(vsub(vload(image, d), vload(image, u)), centre)),
+                                   vmul(vsub(vload(image, d + 1), vload(image, u + 1)), side)))
+            dx[row:row + win] = zero
+            dy[row:row + win] = zero
+            dx[row + win + lw:row + stride] = zero
+            dy[row + win + lw:row + stride] = zero

@@ -83,14 +83,9 @@ def build_pyramid(gray: np.ndarray, win: int, max_levels: int, reuse: Pyramid | 
         rows = lh + 2 * win
         view = img[off:off + rows * stride].reshape(rows, stride)
         view[:] = cv2.copyMakeBorder(level, win, win, win, right, cv2.BORDER_REFLECT_101)
-        for d, (order_x, order_y) in ((dx, (1, 0)), (dy, (0, 1))):
-            view = d[off:off + rows * stride].reshape(rows, stride)
-            view[:win] = 0.0
-            view[win + lh:] = 0.0
-            view[win:win + lh, :win] = 0.0
-            view[win:win + lh, win + lw:] = 0.0
-            cv2.Scharr(level, cv2.CV_32F, order_x, order_y, dst=view[win:win + lh, win:win + lw])
-    return Pyramid(img, dx, dy, np.array(geom, np.int64), int(win), (int(w), int(h)))
+    geom = np.array(geom, np.int64)
+    LK.scharr_derivatives(img, geom, win, dx, dy)  # = cv2.Scharr of each level, CV_32F (tested)
+    return Pyramid(img, dx, dy, geom, int(win), (int(w), int(h)))
 
 
 def _check_pair(first: Pyramid, second: Pyramid) -> None:

@@ -188,3 +188,37 @@ def test_window_differences_equal_the_reference_and_leave_nan_outside():
     assert np.isnan(got[40:]).all()
     same = L.window_difference(A, A, pa, pa)
     np.testing.assert_allclose(same, 0.0, atol=1e-4)  # a window against itself
+
+
+def _reference_scharr(img, ox):
+    """Scharr d/dx (ox) or d/dy of img (H, W) at each pixel, reflected at the border, float64."""
+    h, w = img.shape
+    out = np.zeros((h, w))
+    for y in range(h):
+        for x in range(w):
+            p = _patch(img, x - 1, y - 1, 3, zero_outside=False)
+            if not ox:
+                p = p.T
+            out[y, x] = 3 * (p[0, 2] - p[0, 0]) + 10 * (p[1, 2] - p[1, 0]) + 3 * (p[2, 2] - p[2, 0])
+    return out
+
+
+@pytest.mark.parametrize("h, w, win", [(23, 37, 9), (9, 40, 15), (4, 3, 1)])
+def test_scharr_derivatives_equal_the_reference_and_zero_the_padding(h, w, win):
+    from casnav.motion._lk_kernels import scharr_derivatives
+
+    img = np.random.default_rng(h * w).integers(0, 256, (h, w), dtype=np.uint8)
+    p = L.build_pyramid(img, win, 1)
+    p.dx[:] = np.nan  # the kernel writes every element
+    p.dy[:] = np.nan
+    scharr_derivatives(p.image, p.geom, win, p.dx, p.dy)
+    level = img
+    for k in range(p.levels + 1):
+        if k:
+            level = cv2.pyrDown(level)
+        off, stride, lh, lw = p.geom[k]
+        for d, ox in ((p.dx, True), (p.dy, False)):
+            got = d[off:off + (lh + 2 * win) * stride].reshape(-1, stride)
+            want = np.zeros(got.shape)
+            want[win:win + lh, win:win + lw] = _reference_scharr(level, ox)
+            np.testing.assert_array_equal(got, want)

@@ -80,3 +80,25 @@ def test_pyramids_of_different_frames_or_settings_and_colour_images_are_refused(
         L.track(L.build_pyramid(a, 9, 2), L.build_pyramid(a[:50], 9, 2), np.zeros((1, 2), np.float32), 10, 0.01)
     with pytest.raises(ValueError, match="uint8"):
         L.build_pyramid(np.dstack([a] * 3), 9, 2)
+
+
+@pytest.mark.parametrize("w, h, win, max_levels", [(320, 240, 9, 3), (641, 401, 15, 4), (17, 13, 9, 3), (5, 3, 1, 2)])
+def test_derivatives_are_opencvs_float32_scharr_bit_for_bit(w, h, win, max_levels):
+    """The pyramid's derivatives (a lane-vector kernel) carry the very bits of cv2.Scharr into
+    CV_32F (no -0.0 either), on texture, on saturated and flat patches, in a reused buffer."""
+    img = _texture(w * h, h, w)
+    img[: h // 3, : w // 3] = 255
+    img[h // 2:, w // 2:] = 0
+    old = L.build_pyramid(_texture(1, h, w), win, max_levels)
+    p = L.build_pyramid(img, win, max_levels, reuse=old)
+    level = img
+    for k in range(p.levels + 1):
+        if k:
+            level = cv2.pyrDown(level)
+        off, stride, lh, lw = p.geom[k]
+        right = stride - lw - win
+        view = slice(off, off + (lh + 2 * win) * stride)
+        for got, (ox, oy) in ((p.dx, (1, 0)), (p.dy, (0, 1))):
+            want = cv2.copyMakeBorder(cv2.Scharr(level, cv2.CV_32F, ox, oy), win, win, win, right,
+                                      cv2.BORDER_CONSTANT, value=0)
+            np.testing.assert_array_equal(got[view].reshape(-1, stride).view(np.uint32), want.view(np.uint32))
