@@ -30,6 +30,18 @@ def test_structure_tensors_match_reference(rng):
     np.testing.assert_allclose(got, want, rtol=1e-12)
 
 
+@pytest.mark.parametrize("half", [0, 1, 4, 10])
+def test_structure_tensors_equal_the_float_reference_bit_for_bit(rng, half):
+    """Integer sums scaled once give the very bits of the float sums, also for windows cut by
+    the border and points far outside the image (no window pixel: zeros)."""
+    img = rng.integers(0, 256, (31, 45), dtype=np.uint8)
+    img[:8, :8] = 255
+    pts = np.vstack([rng.uniform(-15, 60, (200, 2)), [[-400.0, 10.0], [10.0, -400.0], [500.0, 500.0], [0.5, 0.5]]])
+    got = KK.structure_tensors(img, pts, half)
+    want = np.array([ref_tensor(img, x, y, half) for x, y in pts])
+    np.testing.assert_array_equal(got, want)
+
+
 def test_localisation_covariance_shape():
     s = 0.5
     # isotropic corner: sigma² I
