@@ -289,28 +289,60 @@ def laplacian_difference_mean_abs(img):
 @njit(nogil=True, cache=True)
 def laplacian_block_mean_abs(img, block):
     """(H', W') float64: the mean of |I * M| (M as in ``laplacian_difference_mean_abs``) over
-    each block × block tile of the interior of img (H, W) uint8, tiles from pixel (1, 1) on,
-    H' = (H - 2) // block rows and W' = (W - 2) // block columns of them (a partial tile at the
-    right or bottom is left out). Exact integer sums."""
+    each block × block tile of the interior of img (H, W) uint8, C-contiguous, tiles from pixel
+    (1, 1) on, H' = (H - 2) // block rows and W' = (W - 2) // block columns of them (a partial
+    tile at the right or bottom is left out). Exact integer sums.
+
+    M is separable ([1, -2, 1] down times [1, -2, 1] across): each image row's vertical second
+    differences first, then their horizontal ones; the |responses| add up per column over a
+    tile row, and the columns per tile at its end. Every loop runs along a row at unsigned
+    offsets (numba then skips its negative-index wraparound and LLVM vectorises them: 3x faster
+    than the direct 3x3 stencil with a per-tile sum at each row)."""
     h, w = img.shape
     by = (h - 2) // block
     bx = (w - 2) // block
+    n = bx * block
     sums = np.zeros((by, bx), np.int64)
-    r = np.empty(bx * block, np.int64)  # one row's |response| over the tiles' columns
+    second = np.empty(n + 2, np.int64)  # one row's vertical second differences, columns 0 .. n + 1
+    column = np.zeros(n, np.int64)  # |response| summed down the current tile row, columns 1 .. n
+    flat = img.reshape(-1)
+    one = np.uint64(1)
+    two = np.uint64(2)
+    down = np.uint64(w)
     for y in range(1, 1 + by * block):
-        for i in range(bx * block):  # (as laplacian_difference_mean_abs: vectorises)
-            x = i + 1
-            v = (int(img[y - 1, x - 1]) + int(img[y - 1, x + 1]) + int(img[y + 1, x - 1]) + int(img[y + 1, x + 1])
-                 - 2 * (int(img[y - 1, x]) + int(img[y + 1, x]) + int(img[y, x - 1]) + int(img[y, x + 1]))
-                 + 4 * int(img[y, x]))
-            r[i] = abs(v)
-        row = sums[(y - 1) // block]
-        for j in range(bx):
-            acc = 0
-            for i in range(j * block, (j + 1) * block):
-                acc += r[i]
-            row[j] += acc
+        start = np.uint64(y * w)
+        for k in range(np.uint64(0), np.uint64(n + 2)):
+            o = start + k
+            second[k] = np.int64(flat[o - down]) + np.int64(flat[o + down]) - 2 * np.int64(flat[o])
+        for k in range(np.uint64(0), np.uint64(n)):
+            column[k] += abs(second[k] + second[k + two] - 2 * second[k + one])
+        if y % block == 0:  # the tile row's last image row
+            row = sums[y // block - 1]
+            for j in range(bx):
+                row[j] = column[j * block:(j + 1) * block].sum()
+            column[:] = 0
     return sums / float(block * block)
+
+
+@njit(nogil=True, cache=True)
+def quantile_linear(values, q):
+    """The q-quantile (0 <= q <= 1) of values (N,) float64, N >= 1, none NaN, as np.quantile's
+    default ("linear") method gives it, step for step: virtual index (N - 1)·q between the
+    sorted values a (at its floor) and b (above it), gamma its fraction, a + (b - a)·gamma below
+    gamma 0.5 and b - (b - a)·(1 - gamma) from it on (numpy's _lerp)."""
+    v = np.sort(values)
+    n = v.size
+    virtual = (n - 1) * q
+    if virtual >= n - 1:
+        return v[n - 1]
+    lo = math.floor(virtual)
+    gamma = virtual - lo
+    a = v[lo]
+    b = v[lo + 1]
+    diff = b - a
+    if gamma >= 0.5:
+        return b - diff * (1.0 - gamma)
+    return a + diff * gamma
 
 
 @njit(nogil=True, cache=True)

@@ -48,7 +48,7 @@ def flat_noise_sigma(gray: np.ndarray) -> float:
     if tiles.size == 0:
         raise CasnavError(f"flat_noise_sigma: a {gray.shape[1]}x{gray.shape[0]} image has no "
                           f"{NOISE_TILE_PX} px tile")
-    q = float(np.quantile(tiles, NOISE_TILE_QUANTILE))
+    q = float(KK.quantile_linear(tiles.reshape(-1), NOISE_TILE_QUANTILE))  # = np.quantile (tested)
     return float(np.sqrt(np.pi / 2.0) / 6.0 * q / NOISE_QUANTILE_BIAS)
 
 

@@ -285,3 +285,31 @@ def test_median_equals_numpys_bit_for_bit(rng):
     v = np.array([1.0, 1.0 + 2.0 ** -52])  # a mean of two neighbours that rounds
     assert KK.median(v) == np.median(v)
     assert np.isnan(KK.median(np.zeros(0)))
+
+
+def ref_laplacian_block_mean_abs(img, block):
+    """The direct 3x3 stencil at every interior pixel and a per-tile sum, in integers."""
+    im = img.astype(np.int64)
+    r = np.abs(im[:-2, :-2] + im[:-2, 2:] + im[2:, :-2] + im[2:, 2:]
+               - 2 * (im[:-2, 1:-1] + im[2:, 1:-1] + im[1:-1, :-2] + im[1:-1, 2:]) + 4 * im[1:-1, 1:-1])
+    by, bx = r.shape[0] // block, r.shape[1] // block
+    tiles = r[:by * block, :bx * block].reshape(by, block, bx, block).sum(axis=(1, 3))
+    return tiles / float(block * block)
+
+
+def test_laplacian_block_mean_abs_equals_the_direct_stencil_bit_for_bit(rng):
+    for shape, block in (((3, 3), 1), ((7, 12), 2), ((61, 83), 5), ((240, 320), 16), ((17, 40), 16), ((16, 40), 16)):
+        img = rng.integers(0, 256, shape).astype(np.uint8)
+        img[: shape[0] // 2, : shape[1] // 3] = 255  # saturated and black parts: the extreme responses
+        img[shape[0] // 2:, shape[1] // 2:] = 0
+        got = KK.laplacian_block_mean_abs(img, block)
+        np.testing.assert_array_equal(got, ref_laplacian_block_mean_abs(img, block))
+
+
+def test_quantile_linear_equals_numpys_bit_for_bit(rng):
+    for n in (1, 2, 3, 10, 266, 1001):
+        v = rng.uniform(0, 40, n) * rng.choice([1.0, 1e-3, 1e5], n)
+        for q in (0.0, 0.1, 0.25, 0.5, 0.55, 0.9, 0.999, 1.0, rng.uniform()):
+            assert KK.quantile_linear(v, q) == np.quantile(v, q), (n, q)
+    v = np.repeat(rng.uniform(0, 5, 7), 3)  # ties
+    assert KK.quantile_linear(v, 0.1) == np.quantile(v, 0.1)
