@@ -514,3 +514,21 @@ def median(values):
     if n % 2:
         return v[n // 2]
     return (v[n // 2 - 1] + v[n // 2]) / 2.0
+
+
+@njit(nogil=True, cache=True)
+def kept_shifted(a, rows, step, fill):
+    """(K, M) array of a's dtype: the rows ``rows`` (K,) int64 of a (N, M), C-contiguous, each
+    moved ``step`` elements to the left, the last ``step`` elements = ``fill`` (a scalar of a's
+    dtype): ``a[rows]`` shifted one window frame on when a row holds a track's frames of
+    ``step`` values each (``TrackWindow.advance``)."""
+    m = a.shape[1]
+    out = np.empty((rows.shape[0], m), a.dtype)
+    for i in range(rows.shape[0]):
+        src = a[rows[i]]
+        dst = out[i]
+        for j in range(m - step):
+            dst[j] = src[j + step]
+        for j in range(m - step, m):
+            dst[j] = fill
+    return out

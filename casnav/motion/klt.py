@@ -20,6 +20,8 @@ every track towards where the intensities agree, a coherent false motion.
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
@@ -85,6 +87,13 @@ def _shifted(a: np.ndarray, axis: int, last) -> np.ndarray:
         out[:, :-1] = a[:, 1:]
         out[:, -1] = last
     return out
+
+
+# the per-track arrays of a TrackWindow, (N, W, ...), and what a new frame's column starts as
+_TRACK_FILLS = (("xy", np.float32(np.nan)), ("disparity_px", np.float32(np.nan)),
+                ("sigma_disparity_px", np.float32(np.nan)), ("on_edge", False), ("cov_px2", np.float64(np.nan)),
+                ("edge_normal", np.float32(np.nan)), ("near_disparity_px", np.float32(np.nan)),
+                ("far_disparity_px", np.float32(np.nan)))
 
 
 class TrackWindow:
@@ -169,6 +178,22 @@ class TrackWindow:
         self.edge_normal = _shifted(self.edge_normal, 1, np.nan)
         self.near_disparity_px = _shifted(self.near_disparity_px, 1, np.nan)
         self.far_disparity_px = _shifted(self.far_disparity_px, 1, np.nan)
+        self.t_s = _shifted(self.t_s, 0, t_s)
+        self.frame_index = _shifted(self.frame_index, 0, frame_index)
+        self.pose = _shifted(self.pose, 0, np.nan)
+        self.hom = _shifted(self.hom, 0, np.nan)
+
+    def keep_and_advance(self, mask: np.ndarray, new_xy: np.ndarray, t_s: float, frame_index: int) -> None:
+        """``keep(mask)`` then ``advance(new_xy, t_s, frame_index)`` (new_xy (K, 2): the kept
+        tracks' new positions), each track array gathered and shifted in one pass."""
+        rows = np.flatnonzero(mask)
+        self.ids = self.ids[rows]
+        for name, fill in _TRACK_FILLS:
+            a = getattr(self, name)
+            per_frame = math.prod(a.shape[2:])  # values per track and frame
+            shifted = KK.kept_shifted(a.reshape(len(a), self.W * per_frame), rows, per_frame, fill)
+            setattr(self, name, shifted.reshape((len(rows),) + a.shape[1:]))
+        self.xy[:, -1] = new_xy
         self.t_s = _shifted(self.t_s, 0, t_s)
         self.frame_index = _shifted(self.frame_index, 0, frame_index)
         self.pose = _shifted(self.pose, 0, np.nan)
@@ -272,8 +297,7 @@ class KLTTracker:
                 relaxed[ok] = st2 & (fb >= p.fb_max_error_px) & (fb < limit)
                 ok[ok] = st2 & (fb < limit)
             self.relaxed_ids = win.ids[relaxed]
-            win.keep(ok)
-            win.advance(q[ok], t_s, self._frames)
+            win.keep_and_advance(ok, q[ok], t_s, self._frames)
         else:
             win.keep(np.zeros(len(win), bool))
             win.advance(np.zeros((0, 2), np.float32), t_s, self._frames)

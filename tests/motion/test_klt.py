@@ -315,3 +315,35 @@ def test_a_track_that_locks_onto_the_next_course_of_a_periodic_wall_is_dropped(r
     assert not {i for i in wall & err_on.keys() if err_on[i] > 1.0}
     assert right_off <= err_on.keys()
     assert set(background) <= err_on.keys()
+
+
+def test_keep_and_advance_equals_keep_then_advance(rng):
+    from casnav.motion.klt import TrackWindow
+
+    def window():
+        win = TrackWindow(5)
+        win.add(np.arange(1, 31), rng.uniform(0, 100, (30, 2)).astype(np.float32))
+        for k in range(3):
+            win.advance(rng.uniform(0, 100, (30, 2)).astype(np.float32), k / 15, k)
+            win.disparity_px[:, -1] = rng.uniform(1, 5, 30)
+            win.on_edge[:, -1] = rng.uniform(size=30) < 0.3
+            win.cov_px2[:, -1] = rng.uniform(0, 1, (30, 3))
+            win.edge_normal[::3, -1] = 0.6, 0.8
+        win.pose[-1] = np.eye(4)
+        return win
+
+    state = rng.bit_generator.state
+    a = window()
+    rng.bit_generator.state = state
+    b = window()
+    for all_lost in (False, True):
+        mask = np.zeros(len(a), bool) if all_lost else rng.uniform(size=len(a)) < 0.6
+        q = rng.uniform(0, 100, (int(mask.sum()), 2)).astype(np.float32)
+        a.keep(mask)
+        a.advance(q, 1.0, 9)
+        b.keep_and_advance(mask, q, 1.0, 9)
+        for name, value in vars(a).items():
+            if isinstance(value, np.ndarray):
+                other = getattr(b, name)
+                assert other.dtype == value.dtype and other.flags.c_contiguous, name
+                np.testing.assert_array_equal(other, value, err_msg=name)

@@ -313,3 +313,15 @@ def test_quantile_linear_equals_numpys_bit_for_bit(rng):
             assert KK.quantile_linear(v, q) == np.quantile(v, q), (n, q)
     v = np.repeat(rng.uniform(0, 5, 7), 3)  # ties
     assert KK.quantile_linear(v, 0.1) == np.quantile(v, 0.1)
+
+
+@pytest.mark.parametrize("dtype, fill, step", [(np.float32, np.float32(np.nan), 2), (np.float64, np.nan, 3),
+                                               (np.bool_, False, 1)])
+def test_kept_shifted_equals_gather_then_roll(rng, dtype, fill, step):
+    a = (rng.uniform(size=(40, 10 * step)) * 10).astype(dtype)
+    for rows in (np.flatnonzero(rng.uniform(size=40) < 0.7), np.zeros(0, np.int64), np.arange(40)):
+        want = np.roll(a[rows], -step, axis=1)
+        want[:, -step:] = fill
+        got = KK.kept_shifted(a, rows, step, fill)
+        assert got.dtype == a.dtype
+        np.testing.assert_array_equal(got, want)
