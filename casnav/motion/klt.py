@@ -220,6 +220,15 @@ class TrackWindow:
         return np.isfinite(self.xy[:, :, 0]).sum(axis=1)
 
 
+def _is_member(values: np.ndarray, sorted_ids: np.ndarray) -> np.ndarray:
+    """(N,) bool: which of values (N,) int64 occur in sorted_ids (M,) int64, ascending: np.isin by
+    binary search (np.isin's generic machinery cost ~40 us a frame)."""
+    if len(sorted_ids) == 0:
+        return np.zeros(len(values), bool)
+    at = np.minimum(np.searchsorted(sorted_ids, values), len(sorted_ids) - 1)
+    return sorted_ids[at] == values
+
+
 MIN_HOMOGRAPHY_POINTS = 8  # fewer forward tracks: no background prediction for the ambiguity check
 AMBIGUITY_FIT_ROUNDS = 3  # least-squares rounds of that prediction (homography.fit_homography_trimmed)
 
@@ -242,7 +251,7 @@ class KLTTracker:
         self._since_detect = 0
         self._after_detect = 0  # tracks right after the last detection (what the image supports)
         self._focus = np.zeros((0, 2), np.float32)
-        self._moving_ids = np.zeros(0, np.int64)  # tracks checked with fb_moving_max_error_px (set_moving)
+        self._moving_ids = np.zeros(0, np.int64)  # tracks checked with fb_moving_max_error_px (set_moving), sorted
         self.relaxed_ids = np.zeros(0, np.int64)  # tracks of the last frame kept only by that limit
         self._score: np.ndarray | None = None  # (H, W) float32 Shi–Tomasi score buffer
         self._prev_integral: np.ndarray | None = None  # cv2.integral of the previous image (exposure_gain)
@@ -293,7 +302,7 @@ class KLTTracker:
             if ok.any():  # forward-backward check of the tracks still alive (LK tracks each point alone)
                 p0r, st2 = self._lk(lk_pyramid, self._prev_pyramid, np.ascontiguousarray(p1[ok]))
                 fb = np.linalg.norm((p0r - p0[ok]).reshape(-1, 2), axis=1)
-                limit = np.where(np.isin(win.ids[ok], self._moving_ids), p.fb_moving_max_error_px, p.fb_max_error_px)
+                limit = np.where(_is_member(win.ids[ok], self._moving_ids), p.fb_moving_max_error_px, p.fb_max_error_px)
                 relaxed[ok] = st2 & (fb >= p.fb_max_error_px) & (fb < limit)
                 ok[ok] = st2 & (fb < limit)
             self.relaxed_ids = win.ids[relaxed]
@@ -361,7 +370,7 @@ class KLTTracker:
         """Ids (M,) of the tracks whose next forward–backward check allows
         ``fb_moving_max_error_px`` instead of ``fb_max_error_px`` (those the motion stage flags
         moving); the tracks that pass only by it are ``relaxed_ids`` after the next ``track``."""
-        self._moving_ids = np.asarray(track_ids, np.int64).reshape(-1).copy()
+        self._moving_ids = np.sort(np.asarray(track_ids, np.int64).reshape(-1))  # (sorted for _is_member)
 
     def set_focus(self, points_px: np.ndarray) -> None:
         """Points (M, 2) px around which the next frames get denser corners (e.g. the points the

@@ -347,3 +347,13 @@ def test_keep_and_advance_equals_keep_then_advance(rng):
                 other = getattr(b, name)
                 assert other.dtype == value.dtype and other.flags.c_contiguous, name
                 np.testing.assert_array_equal(other, value, err_msg=name)
+
+
+def test_is_member_equals_isin(rng):
+    from casnav.motion.klt import _is_member
+
+    for m in (0, 1, 5, 200):
+        ids = np.sort(rng.integers(0, 300, m))  # duplicates too
+        values = rng.integers(-5, 320, 400)
+        np.testing.assert_array_equal(_is_member(values, ids), np.isin(values, ids))
+    assert _is_member(np.zeros(0, np.int64), np.arange(3)).shape == (0,)
