@@ -504,6 +504,23 @@ def patch_means(integral, pts, side):
 
 
 @njit(nogil=True, cache=True)
+def usable_patch_ratios(prev_integral, integral, prev_pts, pts, side, dark, bright):
+    """(M,) float64 ratios a / b of the patch means (``patch_means``, ``side`` px) of the previous
+    image at prev_pts (N, 2) px (a, from its integral prev_integral) and of this one at pts (N, 2)
+    px (b, from integral), in point order, over the M points where both lie strictly between
+    ``dark`` and ``bright`` (gray levels)."""
+    a = patch_means(prev_integral, prev_pts, side)
+    b = patch_means(integral, pts, side)
+    out = np.empty(a.size)
+    m = 0
+    for i in range(a.size):
+        if a[i] > dark and b[i] > dark and a[i] < bright and b[i] < bright:
+            out[m] = a[i] / b[i]
+            m += 1
+    return out[:m]
+
+
+@njit(nogil=True, cache=True)
 def median(values):
     """The median of values (N,) float64, none NaN, as np.median gives it (even N: the mean of
     the two middle values, (a + b) / 2; NaN if N = 0)."""

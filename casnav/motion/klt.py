@@ -54,11 +54,15 @@ def flat_noise_sigma(gray: np.ndarray) -> float:
     return float(np.sqrt(np.pi / 2.0) / 6.0 * q / NOISE_QUANTILE_BIAS)
 
 
+def _points_f64(points_px: np.ndarray) -> np.ndarray:
+    """(N, 2) C-contiguous float64 copy (or the array itself) of points px."""
+    return np.ascontiguousarray(np.asarray(points_px, np.float64).reshape(-1, 2))
+
+
 def patch_means(integral: np.ndarray, points_px: np.ndarray, side_px: int) -> np.ndarray:
     """(N,) float64 mean of the image over the side_px-wide square around each point (N, 2) px,
     cut to the image; ``integral``: the image's (H+1, W+1) ``cv2.integral``."""
-    return KK.patch_means(integral, np.ascontiguousarray(np.asarray(points_px, np.float64).reshape(-1, 2)),
-                          int(side_px))
+    return KK.patch_means(integral, _points_f64(points_px), int(side_px))
 
 
 def exposure_gain(prev_integral: np.ndarray, integral: np.ndarray, prev_px: np.ndarray, px: np.ndarray,
@@ -68,12 +72,11 @@ def exposure_gain(prev_integral: np.ndarray, integral: np.ndarray, prev_px: np.n
     previous frame at prev_px (N, 2) against this one at px (N, 2), over the patches not too dark
     or bright in either; None with fewer than ``exposure_min_points`` of them."""
     p = params
-    a = patch_means(prev_integral, prev_px, p.exposure_patch_px)
-    b = patch_means(integral, px, p.exposure_patch_px)
-    ok = (a > p.exposure_dark_dn) & (b > p.exposure_dark_dn) & (a < p.exposure_bright_dn) & (b < p.exposure_bright_dn)
-    if int(ok.sum()) < p.exposure_min_points:
+    ratios = KK.usable_patch_ratios(prev_integral, integral, _points_f64(prev_px), _points_f64(px),
+                                    int(p.exposure_patch_px), float(p.exposure_dark_dn), float(p.exposure_bright_dn))
+    if len(ratios) < p.exposure_min_points:
         return None
-    return float(KK.median(a[ok] / b[ok]))
+    return float(KK.median(ratios))
 
 
 def _shifted(a: np.ndarray, axis: int, last) -> np.ndarray:

@@ -325,3 +325,20 @@ def test_kept_shifted_equals_gather_then_roll(rng, dtype, fill, step):
         got = KK.kept_shifted(a, rows, step, fill)
         assert got.dtype == a.dtype
         np.testing.assert_array_equal(got, want)
+
+
+def test_usable_patch_ratios_equal_the_masked_numpy_ratios(rng):
+    import cv2
+
+    a_img = rng.integers(0, 256, (40, 60), dtype=np.uint8)
+    a_img[:10] = 255  # saturated and dark parts: unusable patches
+    a_img[30:] = 3
+    b_img = np.clip(a_img * 1.07, 0, 255).astype(np.uint8)
+    pa = rng.uniform(-5, 65, (300, 2))
+    pb = pa + rng.normal(0, 1, pa.shape)
+    ia, ib = cv2.integral(a_img), cv2.integral(b_img)
+    got = KK.usable_patch_ratios(ia, ib, pa, pb, 9, 10.0, 245.0)
+    a, b = ref_patch_means(ia, pa, 9), ref_patch_means(ib, pb, 9)
+    ok = (a > 10.0) & (b > 10.0) & (a < 245.0) & (b < 245.0)
+    assert 0 < ok.sum() < len(ok)
+    np.testing.assert_array_equal(got, a[ok] / b[ok])
