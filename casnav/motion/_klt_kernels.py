@@ -270,19 +270,33 @@ def window_disparity_range(disp, pts, radius):
     return hi, lo, bad
 
 
+@njit(nogil=True, cache=True, inline="always")
+def _vertical_second_differences(flat, start, stride, count, out):
+    """out[k] = I[above] + I[below] - 2·I (int64) of the ``count`` pixels of a (flat, uint8)
+    image from flat offset ``start`` on (uint64), rows ``stride`` (uint64) apart."""
+    for k in range(np.uint64(0), np.uint64(count)):
+        o = start + k
+        out[k] = np.int64(flat[o - stride]) + np.int64(flat[o + stride]) - 2 * np.int64(flat[o])
+
+
 @njit(nogil=True, cache=True)
 def laplacian_difference_mean_abs(img):
-    """Mean over the interior pixels of img (H, W) uint8 (H, W >= 3) of |I * M|, M the
-    Laplacian-difference mask [[1, -2, 1], [-2, 4, -2], [1, -2, 1]] (Immerkær 1996), which
-    cancels smooth structure so that what remains is noise. Exact integer sums."""
+    """Mean over the interior pixels of img (H, W) uint8, C-contiguous (H, W >= 3) of |I * M|,
+    M the Laplacian-difference mask [[1, -2, 1], [-2, 4, -2], [1, -2, 1]] (Immerkær 1996), which
+    cancels smooth structure so that what remains is noise. Exact integer sums. M is separable
+    ([1, -2, 1] down times [1, -2, 1] across): each row's vertical second differences first,
+    then their horizontal ones, both along the row at unsigned offsets (numba then skips its
+    negative-index wraparound and LLVM vectorises the loops)."""
     h, w = img.shape
+    flat = img.reshape(-1)
+    second = np.empty(w, np.int64)
+    one = np.uint64(1)
+    two = np.uint64(2)
     total = 0
     for y in range(1, h - 1):
-        for x in range(1, w - 1):
-            r = (int(img[y - 1, x - 1]) + int(img[y - 1, x + 1]) + int(img[y + 1, x - 1]) + int(img[y + 1, x + 1])
-                 - 2 * (int(img[y - 1, x]) + int(img[y + 1, x]) + int(img[y, x - 1]) + int(img[y, x + 1]))
-                 + 4 * int(img[y, x]))
-            total += abs(r)
+        _vertical_second_differences(flat, np.uint64(y * w), np.uint64(w), w, second)
+        for k in range(np.uint64(0), np.uint64(w - 2)):
+            total += abs(second[k] + second[k + two] - 2 * second[k + one])
     return total / ((h - 2) * (w - 2))
 
 
@@ -293,10 +307,9 @@ def laplacian_block_mean_abs(img, block):
     (1, 1) on, H' = (H - 2) // block rows and W' = (W - 2) // block columns of them (a partial
     tile at the right or bottom is left out). Exact integer sums.
 
-    M is separable ([1, -2, 1] down times [1, -2, 1] across): each image row's vertical second
-    differences first, then their horizontal ones; the |responses| add up per column over a
-    tile row, and the columns per tile at its end. Every loop runs along a row at unsigned
-    offsets (numba then skips its negative-index wraparound and LLVM vectorises them: 3x faster
+    As in ``laplacian_difference_mean_abs``, each image row's vertical second differences
+    first, then their horizontal ones; the |responses| add up per column over a tile row, and
+    the columns per tile at its end. Every loop runs along a row at unsigned offsets (3x faster
     than the direct 3x3 stencil with a per-tile sum at each row)."""
     h, w = img.shape
     by = (h - 2) // block
@@ -308,12 +321,8 @@ def laplacian_block_mean_abs(img, block):
     flat = img.reshape(-1)
     one = np.uint64(1)
     two = np.uint64(2)
-    down = np.uint64(w)
     for y in range(1, 1 + by * block):
-        start = np.uint64(y * w)
-        for k in range(np.uint64(0), np.uint64(n + 2)):
-            o = start + k
-            second[k] = np.int64(flat[o - down]) + np.int64(flat[o + down]) - 2 * np.int64(flat[o])
+        _vertical_second_differences(flat, np.uint64(y * w), np.uint64(w), n + 2, second)
         for k in range(np.uint64(0), np.uint64(n)):
             column[k] += abs(second[k] + second[k + two] - 2 * second[k + one])
         if y % block == 0:  # the tile row's last image row

@@ -140,10 +140,15 @@ def test_laplacian_difference_mean_abs_matches_filter2d():
 
     rng = np.random.default_rng(11)
     mask = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], np.float64)
-    for shape in ((3, 3), (7, 12), (60, 81)):
+    for shape in ((3, 3), (7, 12), (60, 81), (240, 320)):
         img = rng.integers(0, 256, shape).astype(np.uint8)
         ref = np.abs(cv2.filter2D(img.astype(np.float64), cv2.CV_64F, mask)[1:-1, 1:-1]).mean()
         assert KK.laplacian_difference_mean_abs(img) == ref
+        # the exact integer mean, also with the extreme responses of saturated and black parts
+        img[: shape[0] // 2, : shape[1] // 3] = 255
+        img[shape[0] // 2:, shape[1] // 2:] = 0
+        r = ref_laplacian_block_mean_abs(img, 1)
+        assert KK.laplacian_difference_mean_abs(img) == int(r.sum()) / r.size
 
 
 def test_laplacian_block_mean_abs_matches_a_tiled_reference():
