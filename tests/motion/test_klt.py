@@ -357,3 +357,20 @@ def test_is_member_equals_isin(rng):
         values = rng.integers(-5, 320, 400)
         np.testing.assert_array_equal(_is_member(values, ids), np.isin(values, ids))
     assert _is_member(np.zeros(0, np.int64), np.arange(3)).shape == (0,)
+
+
+def test_views_of_larger_images_are_taken(rng):
+    """A frame or a disparity map that is a view (e.g. one half of a side-by-side pair) works
+    as its copy does."""
+    from casnav.motion.klt import on_depth_edge
+
+    pair = np.concatenate([_uint8(shifted(texture(rng), -50, -50))] * 2, axis=1)
+    a, b = KLTTracker(MotionParams(max_tracks=100)), KLTTracker(MotionParams(max_tracks=100))
+    for k in range(2):
+        a.track(pair[:, :W], k / 15)
+        b.track(pair[:, :W].copy(), k / 15)
+    np.testing.assert_array_equal(a.window.cov_px2, b.window.cov_px2)
+    d = np.concatenate([rng.uniform(1, 5, (H, W)).astype(np.float32)] * 2, axis=1)
+    pts = rng.uniform(0, [W, H], (50, 2))
+    np.testing.assert_array_equal(on_depth_edge(d[:, :W], pts, 2, 1.0, True),
+                                  on_depth_edge(d[:, :W].copy(), pts, 2, 1.0, True))

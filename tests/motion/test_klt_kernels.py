@@ -80,6 +80,28 @@ def test_window_disparity_range_matches_reference(rng):
             assert np.isnan(hi[i]) and np.isnan(lo[i])
 
 
+@pytest.mark.parametrize("radius", [0, 1, 4])
+def test_window_disparity_range_at_and_beyond_the_border(rng, radius):
+    """Windows cut by the border or wholly outside it are invalid; what they hold of the image
+    still gives the range."""
+    d = rng.uniform(0.5, 8, (12, 15)).astype(np.float32)
+    d[3, 4] = np.nan
+    pts = np.array([[-0.6, 5.0], [-40.0, 5.0], [5.0, -40.0], [60.0, 60.0], [14.4, 11.4], [14.6, 5.0], [4.0, 3.0],
+                    [7.0, 7.0], [0.0, 0.0]])
+    hi, lo, bad = KK.window_disparity_range(d, pts, radius)
+    for i, (x, y) in enumerate(pts):
+        cx, cy = int(np.floor(x + 0.5)), int(np.floor(y + 0.5))
+        ys, xs = np.arange(cy - radius, cy + radius + 1), np.arange(cx - radius, cx + radius + 1)
+        inside = ((ys >= 0) & (ys < 12))[:, None] & ((xs >= 0) & (xs < 15))[None, :]
+        vals = np.array([d[yy, xx] for yy in ys for xx in xs if 0 <= yy < 12 and 0 <= xx < 15])
+        finite = vals[np.isfinite(vals)]
+        assert bad[i] == (not inside.all() or len(finite) < len(vals))
+        if len(finite):
+            assert (hi[i], lo[i]) == (finite.max(), finite.min())
+        else:
+            assert np.isnan(hi[i]) and np.isnan(lo[i])
+
+
 def test_edge_normals_point_from_far_to_near():
     d = np.full((40, 40), 1.0, np.float32)
     d[:, 20:] = 5.0                      # near surface on the right
