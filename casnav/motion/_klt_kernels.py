@@ -16,7 +16,7 @@ GRADIENT_SCALE_SQ = 0.25  # (1/2)²: the central difference is half the differen
 @njit(nogil=True, cache=True)
 def structure_tensors(img, pts, half):
     """(N, 3) float64 (gxx, gxy, gyy): sums over the (2·half+1)² window around each rounded point
-    of the products of central-difference gradients of img (H, W) uint8, C-contiguous. Window
+    of the products of central-difference gradients of img (H, W) uint8. Window
     pixels whose difference stencil leaves the image are skipped.
 
     The sums are taken on the integer differences and scaled once: every product of two half
@@ -27,7 +27,7 @@ def structure_tensors(img, pts, half):
     h, w = img.shape
     n = pts.shape[0]
     out = np.zeros((n, 3))
-    flat = img.reshape(-1)
+    flat = np.ascontiguousarray(img).reshape(-1)  # (a copy only if img is not contiguous)
     one = np.uint64(1)
     stride = np.uint64(w)
     for i in range(n):
@@ -119,14 +119,21 @@ def edge_normals(disp, pts, radius, min_disparity, thin_px):
     normal = np.full((n, 2), np.nan)
     d_near = np.full(n, np.nan)
     d_far_thin = np.full(n, np.nan)
+    flat = np.ascontiguousarray(disp).reshape(-1)  # (read at unsigned offsets: no negative-index wraparound)
     for i in range(n):
         cx = int(math.floor(pts[i, 0] + 0.5))
         cy = int(math.floor(pts[i, 1] + 0.5))
+        x0 = max(cx - radius, 0)
+        x1 = min(cx + radius + 1, w)
+        y0 = max(cy - radius, 0)
+        y1 = min(cy + radius + 1, h)
+        if x1 <= x0 or y1 <= y0:  # (the window misses the image: no valid disparity)
+            continue
         hi = -np.inf
         lo = np.inf
-        for y in range(max(cy - radius, 0), min(cy + radius + 1, h)):
-            for x in range(max(cx - radius, 0), min(cx + radius + 1, w)):
-                v = disp[y, x]
+        for y in range(y0, y1):
+            for o in range(np.uint64(y * w + x0), np.uint64(y * w + x1)):
+                v = flat[o]
                 if v == v:
                     if v > hi:
                         hi = v
@@ -146,9 +153,10 @@ def edge_normals(disp, pts, radius, min_disparity, thin_px):
         s = 0.0
         sf = 0.0
         nfv = 0
-        for y in range(max(cy - radius, 0), min(cy + radius + 1, h)):
-            for x in range(max(cx - radius, 0), min(cx + radius + 1, w)):
-                v = disp[y, x]
+        for y in range(y0, y1):
+            base = np.uint64(y * w)
+            for x in range(x0, x1):
+                v = flat[base + np.uint64(x)]
                 if v == v and (v > mid or hi == lo):
                     nx += x
                     ny += y
@@ -174,16 +182,17 @@ def edge_normals(disp, pts, radius, min_disparity, thin_px):
             vy /= norm
             normal[i, 0] = vx
             normal[i, 1] = vy
-            if thin_px > 0 and nfv > 0 and _near_run(disp, cx, cy, vx, vy, mid, radius) < thin_px:
+            if thin_px > 0 and nfv > 0 and _near_run(disp, cx, cy, vx, vy, mid, radius, thin_px) < thin_px:
                 d_far_thin[i] = max(sf / nfv, min_disparity)
     return normal, d_near, d_far_thin
 
 
 @njit(nogil=True, cache=True)
-def _near_run(disp, cx, cy, vx, vy, mid, radius):
+def _near_run(disp, cx, cy, vx, vy, mid, radius, limit):
     """Length (steps) of the run of near pixels (disparity > mid) met walking from (cx, cy) along
     the unit vector (vx, vy), the first of them within 2·radius steps; 0 if none is met there,
-    a large number if the run reaches the image border."""
+    a large number if the run reaches the image border; ``limit`` if it reaches ``limit`` steps
+    (the walk stops there: a run that long is no thin structure, however long it goes on)."""
     h, w = disp.shape
     run = 0
     k = 0
@@ -195,6 +204,8 @@ def _near_run(disp, cx, cy, vx, vy, mid, radius):
         v = disp[y, x]
         if v == v and v > mid:
             run += 1
+            if run >= limit:
+                return run
         elif run > 0 or k >= 2 * radius:
             return run
         k += 1
@@ -239,7 +250,7 @@ def bilinear_disparity(disp, conf, pts, min_confidence, max_spread, min_disparit
 @njit(nogil=True, cache=True)
 def window_disparity_range(disp, pts, radius):
     """Per point, over the (2·radius+1)² window around its rounded position in disp (H, W)
-    float32 px, C-contiguous (NaN = invalid): (hi (N,), lo (N,), invalid (N,) bool) = largest and
+    float32 px (NaN = invalid): (hi (N,), lo (N,), invalid (N,) bool) = largest and
     smallest valid disparity (NaN if none) and whether any window pixel is invalid or outside the
     image. The window is cut to the image first (a cut window is invalid) and its rows read at
     unsigned offsets (no per-pixel bounds test, no negative-index wraparound: 1.8x faster)."""
@@ -248,7 +259,7 @@ def window_disparity_range(disp, pts, radius):
     hi = np.full(n, np.nan)
     lo = np.full(n, np.nan)
     bad = np.zeros(n, np.bool_)
-    flat = disp.reshape(-1)
+    flat = np.ascontiguousarray(disp).reshape(-1)  # (a copy only if disp is not contiguous)
     for i in range(n):
         cx = int(math.floor(pts[i, 0] + 0.5))
         cy = int(math.floor(pts[i, 1] + 0.5))
@@ -286,14 +297,14 @@ def _vertical_second_differences(flat, start, stride, count, out):
 
 @njit(nogil=True, cache=True)
 def laplacian_difference_mean_abs(img):
-    """Mean over the interior pixels of img (H, W) uint8, C-contiguous (H, W >= 3) of |I * M|,
+    """Mean over the interior pixels of img (H, W) uint8 (H, W >= 3) of |I * M|,
     M the Laplacian-difference mask [[1, -2, 1], [-2, 4, -2], [1, -2, 1]] (Immerkær 1996), which
     cancels smooth structure so that what remains is noise. Exact integer sums. M is separable
     ([1, -2, 1] down times [1, -2, 1] across): each row's vertical second differences first,
     then their horizontal ones, both along the row at unsigned offsets (numba then skips its
     negative-index wraparound and LLVM vectorises the loops)."""
     h, w = img.shape
-    flat = img.reshape(-1)
+    flat = np.ascontiguousarray(img).reshape(-1)  # (a copy only if img is not contiguous)
     second = np.empty(w, np.int64)
     one = np.uint64(1)
     two = np.uint64(2)
@@ -308,7 +319,7 @@ def laplacian_difference_mean_abs(img):
 @njit(nogil=True, cache=True)
 def laplacian_block_mean_abs(img, block):
     """(H', W') float64: the mean of |I * M| (M as in ``laplacian_difference_mean_abs``) over
-    each block × block tile of the interior of img (H, W) uint8, C-contiguous, tiles from pixel
+    each block × block tile of the interior of img (H, W) uint8, tiles from pixel
     (1, 1) on, H' = (H - 2) // block rows and W' = (W - 2) // block columns of them (a partial
     tile at the right or bottom is left out). Exact integer sums.
 
@@ -323,7 +334,7 @@ def laplacian_block_mean_abs(img, block):
     sums = np.zeros((by, bx), np.int64)
     second = np.empty(n + 2, np.int64)  # one row's vertical second differences, columns 0 .. n + 1
     column = np.zeros(n, np.int64)  # |response| summed down the current tile row, columns 1 .. n
-    flat = img.reshape(-1)
+    flat = np.ascontiguousarray(img).reshape(-1)  # (a copy only if img is not contiguous)
     one = np.uint64(1)
     two = np.uint64(2)
     for y in range(1, 1 + by * block):

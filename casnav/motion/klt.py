@@ -321,8 +321,7 @@ class KLTTracker:
         if self._prev is not None:
             self._replenish_focus(gray)
         if len(win):
-            g = KK.structure_tensors(np.ascontiguousarray(gray), np.ascontiguousarray(win.current_px, np.float64),
-                                     p.lk_window_px // 2)
+            g = KK.structure_tensors(gray, np.ascontiguousarray(win.current_px, np.float64), p.lk_window_px // 2)
             win.cov_px2[:, -1] = KK.localisation_covariance(g, self.sigma_track_px(gray), p.max_anisotropy)
         self.prev_gray = self._prev
         self._prev = gray.copy()
@@ -454,8 +453,7 @@ def on_depth_edge(disparity_px: np.ndarray, pts: np.ndarray, radius_px: int, spr
                   invalid_is_edge: bool) -> np.ndarray:
     """(N,) bool: the (2r+1)² neighbourhood of each point (N, 2) px spans a disparity range
     > spread_px (or holds an invalid disparity, or leaves the image, when ``invalid_is_edge``)."""
-    hi, lo, bad = KK.window_disparity_range(np.ascontiguousarray(disparity_px), np.ascontiguousarray(pts, np.float64),
-                                            int(radius_px))
+    hi, lo, bad = KK.window_disparity_range(disparity_px, np.ascontiguousarray(pts, np.float64), int(radius_px))
     with np.errstate(invalid="ignore"):
         edge = ~((hi - lo) <= spread_px)  # NaN (no valid disparity) counts as an edge
     if invalid_is_edge:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -155,6 +157,59 @@ def test_edge_normals_give_the_far_side_only_beside_structures_thinner_than_the_
         assert far_thin[0] == pytest.approx(1.0)  # the far side's mean, the invalid pixels left out
     assert np.isnan(far_thin[3])                   # no depth edge in reach
     assert np.all(np.isnan(KK.edge_normals(d, pts, 4, 0.25, 0)[2]))  # thin_px 0: never
+
+
+def ref_edge_normals(d, pts, radius, min_disparity, thin_px):
+    """edge_normals written out in float64 Python, the window read pixel by pixel and the walk
+    along the normal to the end of the run."""
+    h, w = d.shape
+    n = len(pts)
+    normal, d_near, d_far_thin = np.full((n, 2), np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    for i, (px, py) in enumerate(pts):
+        cx, cy = int(np.floor(px + 0.5)), int(np.floor(py + 0.5))
+        win = [(x, y, float(d[y, x])) for y in range(max(cy - radius, 0), min(cy + radius + 1, h))
+               for x in range(max(cx - radius, 0), min(cx + radius + 1, w))]
+        valid = [v for _, _, v in win if v == v]
+        if not valid:
+            continue
+        hi, lo = max(valid), max(min(valid), min_disparity)
+        mid = 0.5 * (hi + lo)
+        near = [(x, y, v) for x, y, v in win if v == v and (v > mid or hi == lo)]
+        far = [(x, y, v) for x, y, v in win if not (v == v and (v > mid or hi == lo))]
+        if not near:
+            continue
+        nx, ny, s = 0.0, 0.0, 0.0
+        for x, y, v in near:
+            nx, ny, s = nx + x, ny + y, s + v
+        d_near[i] = s / len(near)
+        if not far:
+            continue
+        fx, fy, sf, nfv = 0.0, 0.0, 0.0, 0
+        for x, y, v in far:
+            fx, fy = fx + x, fy + y
+            if v == v:
+                sf, nfv = sf + v, nfv + 1
+        vx, vy = nx / len(near) - fx / len(far), ny / len(near) - fy / len(far)
+        norm = math.sqrt(vx * vx + vy * vy)
+        if norm > 0.0:
+            vx, vy = vx / norm, vy / norm
+            normal[i] = vx, vy
+            if thin_px > 0 and nfv > 0 and ref_near_run(d, cx, cy, (vx, vy), mid, radius) < thin_px:
+                d_far_thin[i] = max(sf / nfv, min_disparity)
+    return normal, d_near, d_far_thin
+
+
+@pytest.mark.parametrize("radius, thin_px", [(4, 13), (2, 3), (4, 0)])
+def test_edge_normals_equal_the_reference_bit_for_bit(rng, radius, thin_px):
+    """Posts and a wide near block (long runs: the walk stops at thin_px), holes, the border."""
+    d = rng.uniform(1.0, 1.5, (50, 70)).astype(np.float32)
+    for x0, width in ((10, 2), (25, 5), (40, 25)):
+        d[5:45, x0:x0 + width] = rng.uniform(5.0, 6.0, (40, width))
+    d[20:24, 12:30] = np.nan
+    d[:3, :] = 0.1  # below min_disparity
+    pts = np.vstack([rng.uniform(-6, 76, (400, 2)), [[-10.0, 5.0], [5.0, 80.0], [0.4, 0.4], [69.6, 49.6]]])
+    for got, want in zip(KK.edge_normals(d, pts, radius, 0.25, thin_px), ref_edge_normals(d, pts, radius, 0.25, thin_px)):
+        np.testing.assert_array_equal(got, want)
 
 
 def test_laplacian_difference_mean_abs_matches_filter2d():
@@ -369,3 +424,18 @@ def test_usable_patch_ratios_equal_the_masked_numpy_ratios(rng):
     ok = (a > 10.0) & (b > 10.0) & (a < 245.0) & (b < 245.0)
     assert 0 < ok.sum() < len(ok)
     np.testing.assert_array_equal(got, a[ok] / b[ok])
+
+
+def test_kernels_reading_flat_offsets_take_views_as_their_copies(rng):
+    img = rng.integers(0, 256, (30, 80), dtype=np.uint8)
+    disp = rng.uniform(1, 5, (30, 80)).astype(np.float32)
+    disp[5:9, 3:30] = np.nan
+    view, dview = img[:, 10:50], disp[:, 10:50]
+    pts = rng.uniform(-2, 42, (60, 2))
+    for f, args in ((KK.structure_tensors, (pts, 4)), (KK.laplacian_block_mean_abs, (4,)), (KK.window_disparity_range, (pts, 3)),
+                    (KK.edge_normals, (pts, 4, 0.25, 13))):
+        a = view if f in (KK.structure_tensors, KK.laplacian_block_mean_abs) else dview
+        got, want = f(a, *args), f(a.copy(), *args)
+        for g, w in zip(got if isinstance(got, tuple) else (got,), want if isinstance(want, tuple) else (want,)):
+            np.testing.assert_array_equal(g, w)
+    assert KK.laplacian_difference_mean_abs(view) == KK.laplacian_difference_mean_abs(view.copy())
