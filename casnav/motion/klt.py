@@ -93,6 +93,7 @@ def _shifted(a: np.ndarray, axis: int, last) -> np.ndarray:
 
 
 # the per-track arrays of a TrackWindow, (N, W, ...), and what a new frame's column starts as
+# (keep_and_advance; its test against keep + advance fails if an array is missing here)
 _TRACK_FILLS = (("xy", np.float32(np.nan)), ("disparity_px", np.float32(np.nan)),
                 ("sigma_disparity_px", np.float32(np.nan)), ("on_edge", False), ("cov_px2", np.float64(np.nan)),
                 ("edge_normal", np.float32(np.nan)), ("near_disparity_px", np.float32(np.nan)),
