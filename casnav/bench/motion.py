@@ -148,15 +148,16 @@ def round_trip_lk(frames, params: MotionParams) -> tuple[list[float], list[float
 
 
 def run_bench(scenario: str = "car_approach", seed: int = 1, seconds: float = 3.0, repeat: int = 3,
-              max_tracks: int = 500, threads: int = 1, progress=None) -> dict:
-    """Time both models (and the objects stage) on a rendered sim scenario. See module doc."""
+              max_tracks: int = 500, threads: int = 1, progress=None, size: tuple[int, int] = (320, 240)) -> dict:
+    """Time both models (and the objects stage) on a rendered sim scenario of ``size`` (W, H) px
+    (the cost target is stated at 320x240; 640x400 is the OAK-D's native size). See module doc."""
     import numba
 
     prev_cv, prev_nb = cv2.getNumThreads(), numba.get_num_threads()
     cv2.setNumThreads(threads)
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     try:
-        rig, frames = sim_frames(scenario, seed, seconds, progress=progress)
+        rig, frames = sim_frames(scenario, seed, seconds, int(size[0]), int(size[1]), progress=progress)
         # corners packed closer than the default so that the image holds ``max_tracks`` tracks
         # (the cost target is stated for 500)
         base = MotionParams(max_tracks=max_tracks, corner_min_distance_px=BENCH_CORNER_SPACING_PX)
@@ -228,6 +229,8 @@ def format_table(report: dict) -> str:
 
 def register(bsub) -> None:
     p = bsub.add_parser("motion", help="motion stage (KLT + MLESAC, both models) ms/frame at 320x240, 500 tracks")
+    p.add_argument("--size", default="320x240", metavar="WxH",
+                   help="frame size, px (the cost target is for 320x240; the OAK-D's native size is 640x400)")
     p.add_argument("--scenario", default="car_approach", help="sim scenario to time on")
     p.add_argument("--seed", type=int, default=1, help="sim seed")
     p.add_argument("--seconds", type=float, default=3.0, help="clip length, s")
@@ -240,11 +243,13 @@ def register(bsub) -> None:
 
 
 def _run(args) -> int:
+    from casnav.commands.evaluate import parse_size
     from casnav.commands.progress import ProgressBar
 
+    size = parse_size(args.size)
     bar = ProgressBar("rendering frames")
     try:
-        report = run_bench(args.scenario, args.seed, args.seconds, args.repeat, args.tracks, args.threads, bar)
+        report = run_bench(args.scenario, args.seed, args.seconds, args.repeat, args.tracks, args.threads, bar, size)
     finally:
         bar.close()
     if args.out:

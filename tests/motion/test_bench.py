@@ -42,3 +42,16 @@ def test_cli_writes_json(tmp_path, capsys):
     printed = json.loads(capsys.readouterr().out)
     saved = json.loads((tmp_path / "bench_motion.json").read_text())
     assert printed["models"].keys() == saved["models"].keys()
+
+
+def test_cli_times_another_frame_size(capsys):
+    assert main(["bench", "motion", "--size", "160x100", "--seconds", "0.4", "--repeat", "1", "--tracks", "100",
+                 "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["size"] == [160, 100] and report["max_tracks"] == 100
+    assert all(r["tracks_median"] <= 100 for r in report["models"].values())
+
+
+def test_cli_refuses_a_malformed_size(capsys):
+    assert main(["bench", "motion", "--size", "640by400"]) != 0
+    assert "WIDTHxHEIGHT" in capsys.readouterr().err
