@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from casnav.objects._box_kernels import SAMPLE_POINTS, best_centroid_box
 from casnav.objects.params import ObjectParams
 from casnav.objects.stats import median
 
@@ -134,19 +135,13 @@ def ransac_box(points_px: np.ndarray, size_px: tuple[float, float], iterations: 
     p = np.asarray(points_px, np.float64)
     n = len(p)
     w, h = size_px
-    k = min(3, n)
-    if n <= 3:
-        centres = p.mean(axis=0, keepdims=True)
+    if n <= SAMPLE_POINTS:
+        c = p.mean(axis=0)
     else:
-        # 3 distinct indices per hypothesis: argsort of uniform keys per row
-        idx = np.argsort(rng.random((iterations, n)), axis=1)[:, :k]
-        centres = p[idx].mean(axis=1)
-    dx = np.abs(p[None, :, 0] - centres[:, None, 0]) < w / 2
-    dy = np.abs(p[None, :, 1] - centres[:, None, 1]) < h / 2
-    counts = (dx & dy).sum(axis=1)
-    best = int(np.argmax(counts))
-    c = centres[best]
-    inl = dx[best] & dy[best]
+        # 3 distinct indices per hypothesis: those of the 3 smallest of uniform keys per row
+        c = np.empty(2)
+        best_centroid_box(p, rng.random((iterations, n)), w / 2, h / 2, c)
+    inl = (np.abs(p[:, 0] - c[0]) < w / 2) & (np.abs(p[:, 1] - c[1]) < h / 2)
     if inl.any():
         refined = np.array([median(p[inl, 0]), median(p[inl, 1])])
         inl_r = (np.abs(p[:, 0] - refined[0]) < w / 2) & (np.abs(p[:, 1] - refined[1]) < h / 2)

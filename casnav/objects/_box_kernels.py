@@ -1,0 +1,51 @@
+"""numba kernel of the boxes' RANSAC (``boxes.ransac_box``): 3-point centroid hypotheses of a
+fixed-size box, scored by the points they hold. Pure: imports only numpy and numba."""
+
+import numpy as np
+from numba import njit
+
+SAMPLE_POINTS = 3  # points per hypothesis, whose centroid centres its box
+
+
+@njit(nogil=True, cache=True)
+def best_centroid_box(points_px, keys, half_w_px, half_h_px, centre):
+    """Score one hypothesis per row of ``keys``: the box of half-size (half_w_px, half_h_px)
+    centred on the centroid of the ``SAMPLE_POINTS`` points of smallest key in that row, taken
+    in increasing key order (those argsort(keys[r])[:3] picks; equal keys: the lower index
+    first), summed in that order and divided by 3, as numpy's mean of them is. Its score is
+    the number of points p with |p_x − c_x| < half_w_px and |p_y − c_y| < half_h_px.
+
+    points_px: (N, 2) float64 px, N > SAMPLE_POINTS.  keys: (I, N) float64, I >= 1 (uniform
+    random keys).  centre: (2,) float64 out, px, the best hypothesis' centre (the first of
+    equal scores). Returns its score."""
+    n = points_px.shape[0]
+    inf = np.inf
+    best = -1
+    for r in range(keys.shape[0]):
+        row = keys[r]
+        # the three smallest keys, in increasing order (strict <: equal keys keep index order)
+        k0, k1, k2 = inf, inf, inf
+        i0, i1, i2 = -1, -1, -1
+        for i in range(n):
+            v = row[i]
+            if v < k2:
+                if v < k1:
+                    k2, i2 = k1, i1
+                    if v < k0:
+                        k1, i1 = k0, i0
+                        k0, i0 = v, i
+                    else:
+                        k1, i1 = v, i
+                else:
+                    k2, i2 = v, i
+        cx = (points_px[i0, 0] + points_px[i1, 0] + points_px[i2, 0]) / SAMPLE_POINTS
+        cy = (points_px[i0, 1] + points_px[i1, 1] + points_px[i2, 1]) / SAMPLE_POINTS
+        count = 0
+        for i in range(n):
+            if abs(points_px[i, 0] - cx) < half_w_px and abs(points_px[i, 1] - cy) < half_h_px:
+                count += 1
+        if count > best:
+            best = count
+            centre[0] = cx
+            centre[1] = cy
+    return best

@@ -1,0 +1,32 @@
+import numpy as np
+
+from casnav.objects._box_kernels import best_centroid_box
+
+
+def reference_best_centroid_box(points, keys, half_w, half_h):
+    """Slow, obvious: argsort each row's keys, centroid of the first 3, count, first best."""
+    best, best_c = -1, None
+    for row in keys:
+        idx = np.argsort(row, kind="stable")[:3]
+        c = points[idx].mean(axis=0)
+        count = int(np.sum((np.abs(points[:, 0] - c[0]) < half_w) & (np.abs(points[:, 1] - c[1]) < half_h)))
+        if count > best:
+            best, best_c = count, c
+    return best, best_c
+
+
+def test_best_centroid_box_matches_reference(rng):
+    for trial in range(20):
+        n = int(rng.integers(4, 60))
+        points = np.column_stack([rng.uniform(0, 320, n), rng.uniform(0, 240, n)])
+        if trial % 2:  # a cluster among outliers
+            points[: n // 2] = rng.normal((100, 80), (6, 15), (n // 2, 2))
+        keys = rng.random((int(rng.integers(1, 80)), n))
+        if trial % 5 == 0:
+            keys[:, :n // 2] = np.round(keys[:, :n // 2], 1)  # equal keys: the lower index first
+        half_w, half_h = rng.uniform(3, 40), rng.uniform(5, 60)
+        c = np.empty(2)
+        count = best_centroid_box(points, keys, half_w, half_h, c)
+        ref_count, ref_c = reference_best_centroid_box(points, keys, half_w, half_h)
+        assert count == ref_count
+        assert np.array_equal(c, ref_c)  # bit for bit, as numpy's mean
