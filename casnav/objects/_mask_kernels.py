@@ -115,3 +115,85 @@ def ground_gradient(disparity_px, dy, thresh, out):
             else:
                 g = min(up, down)
             out[y, x] = (g if g == g else np.float32(0.0)) >= thresh
+
+
+@njit(nogil=True, cache=True)
+def extend_down(depth_m, ground, labels, label, x0, y0, x1, y1, rows_px, step_abs_m, step_rel):
+    """Continue ``label`` straight down in each column of the window [x0, x1) x [y0, y1) from
+    its lowest pixel there, up to rows_px rows, while the next pixel down is inside the window,
+    free (labels 0), ground, and its depth (float64) within step_abs_m + step_rel · z_ref of
+    the last one taken (z_ref; NaN never is); ``mask.extend_to_feet``'s walk, column by column.
+
+    depth_m: (H, W) float32 metres.  ground: (H, W) bool.  labels: (H, W) uint16, in place.
+    Returns the number of pixels labelled."""
+    added = 0
+    for x in range(x0, x1):
+        y = y1 - 1
+        while y >= y0 and labels[y, x] != label:
+            y -= 1
+        if y < y0:
+            continue
+        z_ref = np.float64(depth_m[y, x])
+        for _ in range(rows_px):
+            y += 1
+            if y >= y1 or labels[y, x] != 0 or not ground[y, x]:
+                break
+            z = np.float64(depth_m[y, x])
+            if not abs(z - z_ref) <= step_abs_m + step_rel * z_ref:
+                break
+            labels[y, x] = label
+            z_ref = z
+            added += 1
+    return added
+
+
+@njit(nogil=True, cache=True)
+def _typical_count(counts):
+    """Pixel-weighted median of the positive entries of (n,) int64 ``counts`` (as float): the
+    smallest c of the sorted positive counts whose cumulative sum reaches half their total."""
+    c = np.sort(counts[counts > 0])
+    half = c.sum() / 2.0
+    cum = 0
+    for i in range(c.size):
+        cum += c[i]
+        if cum >= half:
+            return np.float64(c[i])
+    return np.float64(c[-1])
+
+
+@njit(nogil=True, cache=True)
+def profile_box(labels, label, x0, y0, x1, y1, min_profile_frac, box):
+    """Bounding box of ``label`` inside the window [x0, x1) x [y0, y1) over the columns (rows)
+    holding more than min_profile_frac · the pixel-weighted median count of the label's columns
+    (rows) (``mask.mask_box``).
+
+    labels: (H, W) uint16.  box: (4,) int64 out, (x0, y0, x1, y1) px, x1/y1 exclusive.
+    Returns the label's pixel count in the window (0: none, box untouched); with
+    min_profile_frac < 1 some column and row always qualify."""
+    col_n = np.zeros(x1 - x0, np.int64)
+    row_n = np.zeros(y1 - y0, np.int64)
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            if labels[y, x] == label:
+                col_n[x - x0] += 1
+                row_n[y - y0] += 1
+    total = row_n.sum()
+    if total == 0:
+        return 0
+    col_min = min_profile_frac * _typical_count(col_n)
+    row_min = min_profile_frac * _typical_count(row_n)
+    lo, hi = -1, -1
+    for i in range(col_n.size):
+        if col_n[i] > col_min:
+            hi = i
+            if lo < 0:
+                lo = i
+    box[0], box[2] = x0 + lo, x0 + hi + 1
+    lo, hi = -1, -1
+    for i in range(row_n.size):
+        if row_n[i] > row_min:
+            hi = i
+            if lo < 0:
+                lo = i
+    box[1], box[3] = y0 + lo, y0 + hi + 1
+    return total

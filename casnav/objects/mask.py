@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from casnav.objects._mask_kernels import ROW_AVERAGE_HALF_PX, ground_gradient, grow_region
+from casnav.objects._mask_kernels import ROW_AVERAGE_HALF_PX, extend_down, ground_gradient, grow_region, profile_box
 from casnav.objects.boxes import depth_range_m
 from casnav.objects.params import ObjectParams
 
@@ -103,55 +103,27 @@ def extend_to_feet(depth_m: np.ndarray, ground: np.ndarray, labels: np.ndarray, 
     is that height at the object's depth. A column continues while the next pixel down is free,
     ground and within the mask's depth step (``mask_step_abs_m`` + ``mask_step_rel``·Z) of the one
     above it. depth_m: (H, W) float32 m, NaN = invalid; ground: (H, W) bool; labels: (H, W) uint16."""
-    x0, y0, x1, y1 = window
-    sub = labels[y0:y1, x0:x1]
-    own = sub == label
-    has = own.any(axis=0)
-    if not has.any() or rows_px <= 0:
-        return 0
-    n_rows = y1 - y0
-    cols = np.flatnonzero(has)
-    y = (n_rows - 1 - np.argmax(own[::-1], axis=0))[cols]  # each column's lowest mask row
-    z_ref = depth_m[y0 + y, x0 + cols].astype(np.float64)
-    alive = np.ones(len(cols), bool)
-    added = 0
-    for _ in range(int(rows_px)):
-        y = y + 1
-        alive &= y < n_rows
-        if not alive.any():
-            break
-        yy = np.minimum(y, n_rows - 1)
-        z = depth_m[y0 + yy, x0 + cols].astype(np.float64)
-        with np.errstate(invalid="ignore"):
-            step_ok = np.abs(z - z_ref) <= params.mask_step_abs_m + params.mask_step_rel * z_ref
-        alive &= (sub[yy, cols] == 0) & ground[y0 + yy, x0 + cols] & step_ok
-        sub[yy[alive], cols[alive]] = label
-        z_ref = np.where(alive, z, z_ref)
-        added += int(alive.sum())
-    return added
+    x0, y0, x1, y1 = _clipped(window, labels.shape)
+    return int(extend_down(depth_m, ground, labels, labels.dtype.type(label), x0, y0, x1, y1, int(rows_px),
+                           float(params.mask_step_abs_m), float(params.mask_step_rel)))
 
 
-def _typical_count(counts: np.ndarray) -> float:
-    """Pixel-weighted median of per-column (per-row) pixel counts: the count of the column (row)
-    in which a typical pixel of the mask lies."""
-    c = np.sort(counts[counts > 0]).astype(np.float64)
-    cum = np.cumsum(c)
-    return float(c[np.searchsorted(cum, cum[-1] / 2)])
+def _clipped(window: tuple[int, int, int, int], shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """``window`` (x0, y0, x1, y1) px, x0, y0 >= 0, clipped to an (H, W) image as slicing clips it."""
+    h, w = shape
+    x0, y0, x1, y1 = (int(v) for v in window)
+    return min(x0, w), min(y0, h), min(x1, w), min(y1, h)
 
 
 def mask_box(labels: np.ndarray, label: int, window: tuple[int, int, int, int],
              min_profile_frac: float = 0.0) -> tuple[int, int, int, int] | None:
     """Bounding box (x0, y0, x1, y1) int px, x1/y1 exclusive, of ``label`` inside ``window``:
     of the columns (rows) holding more than ``min_profile_frac`` of the pixels of a typical
-    column (row) of the label (``_typical_count``). 0 = every pixel counts; > 0 = a thin leak,
+    column (row) of the label (``_mask_kernels.profile_box``). 0 = every pixel counts; > 0 = a thin leak,
     a few pixels high along the ground at a person's feet or along a smoothed stereo edge, does
     not stretch the box, while a head narrower than the shoulders stays in it."""
-    x0, y0, x1, y1 = window
-    sub = labels[y0:y1, x0:x1] == label
-    col_n = sub.sum(axis=0)
-    if col_n.max(initial=0) == 0:
+    x0, y0, x1, y1 = _clipped(window, labels.shape)
+    box = np.empty(4, np.int64)
+    if profile_box(labels, labels.dtype.type(label), x0, y0, x1, y1, float(min_profile_frac), box) == 0:
         return None
-    row_n = sub.sum(axis=1)
-    cols = np.flatnonzero(col_n > min_profile_frac * _typical_count(col_n))
-    rows = np.flatnonzero(row_n > min_profile_frac * _typical_count(row_n))
-    return (x0 + int(cols[0]), y0 + int(rows[0]), x0 + int(cols[-1]) + 1, y0 + int(rows[-1]) + 1)
+    return (int(box[0]), int(box[1]), int(box[2]), int(box[3]))

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from casnav.objects._mask_kernels import ground_gradient, grow_region
+from casnav.objects._mask_kernels import extend_down, ground_gradient, grow_region, profile_box
 
 
 def reference_grow(depth, blocked, labels, seeds, label, z_lo, z_hi, step_abs, step_rel, x0, y0, x1, y1,
@@ -113,3 +113,79 @@ def test_grow_region_far_away_follows_disparity_steps():
     n = grow_region(depth, np.zeros(depth.shape, bool), floor, seeds, np.uint16(1), 10.0, 50.0, 0.15, 0.01,
                     0, 0, 30, 10, 0.15 / 16.5)
     assert n == 200 and (floor[:, :20] == 1).all() and (floor[:, 20:] == 0).all()
+
+
+def reference_extend_down(depth, ground, labels, label, x0, y0, x1, y1, rows_px, step_abs, step_rel):
+    """Slow, obvious: each column walked down from its lowest ``label`` pixel."""
+    added = 0
+    for x in range(x0, x1):
+        ys = [y for y in range(y0, y1) if labels[y, x] == label]
+        if not ys:
+            continue
+        y, z_ref = ys[-1], float(depth[ys[-1], x])
+        for _ in range(rows_px):
+            y += 1
+            if y >= y1 or labels[y, x] != 0 or not ground[y, x]:
+                break
+            z = float(depth[y, x])
+            if not abs(z - z_ref) <= step_abs + step_rel * z_ref:
+                break
+            labels[y, x] = label
+            z_ref = z
+            added += 1
+    return added
+
+
+def test_extend_down_matches_reference(rng):
+    for trial in range(10):
+        depth = (4 + np.cumsum(rng.normal(0, 0.05, (40, 50)), axis=0)).astype(np.float32)
+        depth[rng.random(depth.shape) < 0.03] = np.nan
+        ground = rng.random(depth.shape) < 0.9
+        a = np.zeros(depth.shape, np.uint16)
+        a[5:20, 10:30] = 3  # the object
+        a[rng.random(depth.shape) < 0.05] = 9  # another one's pixels
+        b = a.copy()
+        args = (5, 2, 45, 38, int(rng.integers(0, 25)), 0.1, 0.01 * trial)
+        n_k = extend_down(depth, ground, a, np.uint16(3), *args)
+        n_r = reference_extend_down(depth, ground, b, 3, *args)
+        assert n_k == n_r
+        np.testing.assert_array_equal(a, b)
+        assert n_k > 0 or args[4] == 0
+
+
+def reference_profile_box(labels, label, x0, y0, x1, y1, frac):
+    """Slow, obvious: the label's column and row counts, each profile's pixel-weighted median."""
+    sub = labels[y0:y1, x0:x1] == label
+    if not sub.any():
+        return None
+
+    def typical(counts):
+        c = sorted(int(v) for v in counts if v > 0)
+        total = sum(c)
+        return float(next(v for k, v in enumerate(c) if sum(c[:k + 1]) >= total / 2))
+
+    col_n, row_n = sub.sum(axis=0), sub.sum(axis=1)
+    cols = [k for k, v in enumerate(col_n) if v > frac * typical(col_n)]
+    rows = [k for k, v in enumerate(row_n) if v > frac * typical(row_n)]
+    return (x0 + cols[0], y0 + rows[0], x0 + cols[-1] + 1, y0 + rows[-1] + 1), int(sub.sum())
+
+
+def test_profile_box_matches_reference(rng):
+    for trial in range(20):
+        labels = np.zeros((40, 50), np.uint16)
+        labels[rng.random(labels.shape) < 0.05] = 2
+        ya, xa = rng.integers(0, 30, 2)
+        labels[ya:ya + int(rng.integers(1, 15)), xa:xa + int(rng.integers(1, 25))] = 4  # a body, and a leak
+        labels[ya:ya + 2, xa:xa + 40] = np.where(rng.random((2, len(range(xa, min(xa + 40, 50))))) < 0.5, 4,
+                                                 labels[ya:ya + 2, xa:xa + 40])
+        frac = (0.0, 0.25, 0.5, 0.9)[trial % 4]
+        win = (3, 1, 47, 39) if trial % 3 else (0, 0, 50, 40)
+        box = np.empty(4, np.int64)
+        n = profile_box(labels, np.uint16(4), *win, frac, box)
+        ref = reference_profile_box(labels, 4, *win, frac)
+        if ref is None:
+            assert n == 0
+        else:
+            assert (tuple(box), n) == ref
+    empty = np.zeros((10, 10), np.uint16)
+    assert profile_box(empty, np.uint16(1), 0, 0, 10, 10, 0.25, np.empty(4, np.int64)) == 0
