@@ -1,6 +1,7 @@
 """numba kernels of the ground plane in disparity space, d = a·x + b·y + c (``objects.ground``).
-Pure: imports only numba."""
+Pure: imports only numpy and numba."""
 
+import numpy as np
 from numba import njit
 
 
@@ -88,3 +89,23 @@ def best_plane(x, y, d, tri, f_px, cx, cy, baseline_m, min_height_m, max_height_
             plane[1] = b
             plane[2] = c
     return best
+
+
+@njit(nogil=True, cache=True)
+def grid_samples(disparity_px, grid_px, min_disparity_px, x, y, d):
+    """The plane's samples: every grid_px-th pixel (x, y multiples of grid_px) whose disparity is
+    finite and >= min_disparity_px (a float32, compared in float32), in row-major order (as
+    np.nonzero lists them). disparity_px: (H, W) float32. x, y, d: (≥ ceil(H/g)·ceil(W/g),)
+    float64 out: the samples' px coordinates and disparities. Returns their number."""
+    h, w = disparity_px.shape
+    n = 0
+    for yy in range(0, h, grid_px):
+        row = disparity_px[yy]
+        for xx in range(0, w, grid_px):
+            v = row[xx]
+            if np.isfinite(v) and v >= min_disparity_px:
+                x[n] = xx
+                y[n] = yy
+                d[n] = v
+                n += 1
+    return n

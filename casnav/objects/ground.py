@@ -20,6 +20,7 @@ The loops over samples and pixels are numba kernels (``_ground_kernels``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +54,16 @@ def plane_heights_m(planes: np.ndarray, f_px: float, cx: float, cy: float,
         return (np.where(k > 0, baseline_m / k, np.inf), np.where(k > 0, b / k, 0.0))
 
 
+def _plane_height_m(plane, f_px: float, cx: float, cy: float, baseline_m: float) -> tuple[float, float]:
+    """``plane_heights_m`` of one plane (a, b, c) in float arithmetic (the same operations, without
+    numpy's per-call cost on (1,) arrays)."""
+    a, b, c = float(plane[0]), float(plane[1]), float(plane[2])
+    f_px, cx, cy, baseline_m = float(f_px), float(cx), float(cy), float(baseline_m)
+    cz = (c + a * cx + b * cy) / f_px
+    k = math.sqrt(a * a + b * b + cz * cz)
+    return (baseline_m / k, b / k) if k > 0 else (math.inf, 0.0)
+
+
 def fit_ground_plane(disparity_px: np.ndarray, f_px: float, cx: float, cy: float, baseline_m: float,
                      rng: np.random.Generator, params: ObjectParams = ObjectParams()) -> GroundPlane | None:
     """The ground plane of a (H, W) float32 disparity map (px, NaN = invalid), or None.
@@ -66,14 +77,13 @@ def fit_ground_plane(disparity_px: np.ndarray, f_px: float, cx: float, cy: float
     samples within that tolerance."""
     p = params
     g = max(1, int(p.ground_grid_px))
-    sub = disparity_px[::g, ::g]
-    ys, xs = np.nonzero(np.isfinite(sub) & (sub >= p.ground_min_disparity_px))
-    n = len(xs)
+    h_px, w_px = disparity_px.shape
+    size = -(-h_px // g) * -(-w_px // g)
+    x, y, d = np.empty(size), np.empty(size), np.empty(size)
+    n = K.grid_samples(np.asarray(disparity_px, np.float32), g, np.float32(p.ground_min_disparity_px), x, y, d)
     if n < max(3, int(p.ground_min_samples)):
         return None
-    d = sub[ys, xs].astype(np.float64)
-    x = xs.astype(np.float64) * g
-    y = ys.astype(np.float64) * g
+    x, y, d = x[:n], y[:n], d[:n]
     cos_min = float(np.cos(np.radians(p.ground_max_tilt_deg)))
     tri = rng.integers(0, n, size=(int(p.ground_ransac_iterations), 3))
     step = max(1, -(-n // int(p.ground_score_samples)))  # hypotheses are scored on a subset
@@ -86,10 +96,10 @@ def fit_ground_plane(disparity_px: np.ndarray, f_px: float, cx: float, cy: float
     ata, atb = np.empty((3, 3)), np.empty(3)
     K.inlier_normal_equations(*(float(v) for v in best), x, y, d, float(p.ground_fit_tol_px), ata, atb)
     plane = np.linalg.solve(ata, atb) if abs(np.linalg.det(ata)) > 1e-9 else best
-    (h,), (cos_down,) = plane_heights_m(plane, f_px, cx, cy, baseline_m)
+    h, cos_down = _plane_height_m(plane, f_px, cx, cy, baseline_m)
     if not (p.ground_min_height_m <= h <= p.ground_max_height_m and cos_down >= cos_min):
         plane = best  # the refinement left the plausible range: keep the best sample's plane
-        (h,), _ = plane_heights_m(plane, f_px, cx, cy, baseline_m)
+        h, _ = _plane_height_m(plane, f_px, cx, cy, baseline_m)
     return GroundPlane(float(plane[0]), float(plane[1]), float(plane[2]), float(h))
 
 

@@ -1,7 +1,7 @@
 import numpy as np
 
-from casnav.objects._ground_kernels import best_plane, ground_mask, inlier_normal_equations
-from casnav.objects.ground import plane_heights_m
+from casnav.objects._ground_kernels import best_plane, grid_samples, ground_mask, inlier_normal_equations
+from casnav.objects.ground import _plane_height_m, plane_heights_m
 
 
 def test_inlier_normal_equations_equal_least_squares(rng):
@@ -67,3 +67,28 @@ def test_best_plane_equals_solving_each_sample_with_numpy(rng):
     np.testing.assert_allclose(plane, ref, rtol=1e-6, atol=1e-9)
     none = np.empty(3)
     assert best_plane(x, y, np.full(n, 5.0), tri, f, cx, cy, b_m, 0.8, 2.5, cos_min, stride, tol, none) == -1
+
+
+def test_grid_samples_equal_the_strided_nonzero(rng):
+    for h_px, w_px, g in ((60, 80, 4), (61, 83, 4), (30, 40, 1), (37, 29, 5)):
+        disp = rng.uniform(-1, 6, (h_px, w_px)).astype(np.float32)
+        disp[rng.random(disp.shape) < 0.1] = np.nan
+        disp[rng.random(disp.shape) < 0.05] = np.inf
+        disp[0, 0] = np.float32(1.0)  # at the threshold: kept
+        size = -(-h_px // g) * -(-w_px // g)
+        x, y, d = np.empty(size), np.empty(size), np.empty(size)
+        n = grid_samples(disp, g, np.float32(1.0), x, y, d)
+        sub = disp[::g, ::g]
+        ys, xs = np.nonzero(np.isfinite(sub) & (sub >= 1.0))
+        assert n == len(xs)
+        assert np.array_equal(x[:n], xs.astype(np.float64) * g)
+        assert np.array_equal(y[:n], ys.astype(np.float64) * g)
+        assert np.array_equal(d[:n], sub[ys, xs].astype(np.float64))
+
+
+def test_one_plane_height_equals_plane_heights(rng):
+    f, cx, cy, b_m = 300.0, 160.5, 119.5, 0.12
+    planes = np.vstack([rng.normal(0, 0.05, (20, 3)) + [0.0, 0.08, -8.0], np.zeros((1, 3))])
+    hs, coss = plane_heights_m(planes, f, cx, cy, b_m)
+    for plane, h, cos_down in zip(planes, hs, coss):
+        assert _plane_height_m(plane, f, cx, cy, b_m) == (h, cos_down)  # bit for bit
