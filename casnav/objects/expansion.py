@@ -51,9 +51,9 @@ class PointHistory:
         for k, (t, sid, pts) in enumerate(self._frames):
             if sid.size == 0:
                 continue
-            pos = np.clip(np.searchsorted(sid, ids), 0, sid.size - 1)
+            pos = np.minimum(np.searchsorted(sid, ids), sid.size - 1)  # searchsorted is >= 0
             present = sid[pos] == ids
-            if int(present.sum()) >= min_points:
+            if np.count_nonzero(present) >= min_points:
                 return t, present, pts[pos], n - k
         return None
 

@@ -12,6 +12,7 @@ tracks at one depth that move together are reported as one object) -> urgency ra
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -55,6 +56,11 @@ def point_depths(motion: MotionEstimate, depth: DepthMap) -> np.ndarray:
         vals[inside] = depth.depth_m[p[inside, 1], p[inside, 0]]
         z[miss] = vals
     return z
+
+
+def _pixel_index(coord_px: np.ndarray, size: int) -> np.ndarray:
+    """(N,) int64: the pixel row or column nearest each coordinate (N,) px, clipped to 0..size − 1."""
+    return np.minimum(np.maximum(np.rint(coord_px).astype(np.int64), 0), size - 1)
 
 
 class ObjectTracker:
@@ -169,7 +175,7 @@ class ObjectTracker:
             rate = None
             if t_s is not None and ids is not None:
                 rate = self._expansion_rate(ids[idx], seeds, float(np.linalg.norm(pos)), t_s)
-            dets.append(Detection(box, zobj, pos, sigma_z, float(np.clip(np.mean(prob[idx]), 0.0, 1.0)),
+            dets.append(Detection(box, zobj, pos, sigma_z, min(max(float(np.mean(prob[idx])), 0.0), 1.0),
                                   *(rate if rate is not None else (None, None))))
         if p.mask_enabled and p.contour_radius_px > 0 and len(dets) > 1:
             seeds_of = [pts[np.concatenate([f.point_idx for f in g])] for g in groups]
@@ -203,11 +209,12 @@ class ObjectTracker:
                 if k in drop:
                     continue
                 si = np.rint(seeds_of[k]).astype(np.int64)
-                xi, yi = np.clip(si[:, 0], 0, w - 1) - x0, np.clip(si[:, 1], 0, h - 1) - y0
+                xi = np.minimum(np.maximum(si[:, 0], 0), w - 1) - x0
+                yi = np.minimum(np.maximum(si[:, 1], 0), h - 1) - y0
                 inside = (xi >= 0) & (xi < x1 - x0) & (yi >= 0) & (yi < y1 - y0)
                 on = np.zeros(len(si), bool)
                 on[inside] = near[yi[inside], xi[inside]]
-                if float(on.mean()) >= p.contour_max_frac:
+                if np.count_nonzero(on) / on.size >= p.contour_max_frac:
                     drop.add(k)
         if not drop:
             return dets, labels
@@ -292,8 +299,7 @@ class ObjectTracker:
         if depth.sigma_depth_m is None or len(pts) == 0:
             return cap
         h, w = depth.depth_m.shape
-        xi = np.clip(np.rint(pts[:, 0]).astype(np.int64), 0, w - 1)
-        yi = np.clip(np.rint(pts[:, 1]).astype(np.int64), 0, h - 1)
+        xi, yi = _pixel_index(pts[:, 0], w), _pixel_index(pts[:, 1], h)
         with np.errstate(invalid="ignore"):
             sd = depth.sigma_depth_m[yi, xi] * depth.disparity_px[yi, xi] ** 2 / (self.rig.f_px * self.rig.baseline_m)
         sd = sd[np.isfinite(sd) & (sd > 0)]
@@ -389,24 +395,24 @@ class ObjectTracker:
         disparity is at least ``_ground_seed_min_disparity`` (farther, the ground test reads the
         matcher's noise and the blur of a far car's bottom edge into the road below it)."""
         h, w = ground.shape
-        xi = np.clip(np.rint(seeds[:, 0]).astype(np.int64), 0, w - 1)
-        yi = np.clip(np.rint(seeds[:, 1]).astype(np.int64), 0, h - 1)
+        xi, yi = _pixel_index(seeds[:, 0], w), _pixel_index(seeds[:, 1], h)
         on = ground[yi, xi]
         p = self.params
         if p.ground_group_near_only and depth_m is not None:
             with np.errstate(divide="ignore", invalid="ignore"):
                 d = self.rig.f_px * self.rig.baseline_m / np.asarray(depth_m, np.float64)
             on = on & (d >= self._ground_seed_min_disparity())
-        return float(on.mean()) > p.ground_max_frac
+        return np.count_nonzero(on) / on.size > p.ground_max_frac
 
     def _object(self, tr: Track) -> TrackedObject:
         w, h = self.rig.image_size
-        b = np.clip(tr.box if tr.report_box is None else tr.report_box, 0, [w, h, w, h])
+        b = [min(max(float(v), 0.0), float(lim))
+             for v, lim in zip(tr.box if tr.report_box is None else tr.report_box, (w, h, w, h))]
         approaching, ttc = self.tracker.approach(tr)
         vel = tuple(float(v) for v in tr.x[3:]) if self.tracker.velocity_known(tr) else None
         return TrackedObject(
             id=int(tr.id),
-            box=(int(np.floor(b[0])), int(np.floor(b[1])), int(np.ceil(b[2])), int(np.ceil(b[3]))),
+            box=(math.floor(b[0]), math.floor(b[1]), math.ceil(b[2]), math.ceil(b[3])),
             depth_m=float(tr.x[2]), position_m=tuple(float(v) for v in tr.x[:3]), velocity_mps=vel,
             approaching=approaching, ttc_s=ttc, score=float(tr.score))
 
