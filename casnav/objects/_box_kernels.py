@@ -49,3 +49,39 @@ def best_centroid_box(points_px, keys, half_w_px, half_h_px, centre):
             centre[0] = cx
             centre[1] = cy
     return best
+
+
+@njit(nogil=True, cache=True)
+def log_depth_mode(log_depth, lo, bin_width):
+    """Median of the values of ``log_depth`` in the mode bin of their histogram (bins of
+    ``bin_width`` from ``lo``, smoothed by a 3-tap box filter; the first of equal counts) and
+    its two neighbours (``boxes.mode_depth``): the middle value, or the mean of the two middle
+    ones for an even count.
+
+    log_depth: (N,) float64 ln(metres), N >= 1, every value >= lo.  Returns ln(metres)."""
+    n = log_depth.size
+    bins = np.empty(n, np.int64)
+    for i in range(n):
+        bins[i] = np.int64(np.floor((log_depth[i] - lo) / bin_width))
+    n_bins = bins.max() + 1
+    counts = np.zeros(n_bins, np.int64)
+    for i in range(n):
+        counts[bins[i]] += 1
+    best, best_count = 0, -1
+    for b in range(n_bins):
+        c = counts[b]
+        if b > 0:
+            c += counts[b - 1]
+        if b + 1 < n_bins:
+            c += counts[b + 1]
+        if c > best_count:
+            best, best_count = b, c
+    near = np.empty(n)
+    m = 0
+    for i in range(n):
+        if abs(bins[i] - best) <= 1:
+            near[m] = log_depth[i]
+            m += 1
+    near = np.sort(near[:m])
+    h = m // 2
+    return near[h] if m % 2 else (near[h - 1] + near[h]) / 2

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from casnav.objects._box_kernels import SAMPLE_POINTS, best_centroid_box
+from casnav.objects._box_kernels import SAMPLE_POINTS, best_centroid_box, log_depth_mode
 from casnav.objects.params import ObjectParams
 from casnav.objects.stats import median
 
@@ -46,17 +46,9 @@ def mode_depth(depth_m: np.ndarray, params: ObjectParams = ObjectParams()) -> fl
     z = z[np.isfinite(z) & (z >= params.min_depth_m) & (z <= params.max_depth_m)]
     if z.size == 0:
         return None
-    logz = np.log(z)
-    lo = np.log(params.min_depth_m)
-    bins = np.floor((logz - lo) / params.log_depth_bin).astype(np.int64)
-    counts = np.bincount(bins)
-    # a 3-tap box filter so that a cluster straddling two bins is not split in half
-    smooth = counts.astype(np.float64)
-    smooth[1:] += counts[:-1]
-    smooth[:-1] += counts[1:]
-    best = int(np.argmax(smooth))
-    near = np.abs(bins - best) <= 1
-    return float(np.exp(median(logz[near])))
+    # the histogram is smoothed by a 3-tap box filter so that a cluster straddling two bins is
+    # not split in half
+    return float(np.exp(log_depth_mode(np.log(z), float(np.log(params.min_depth_m)), float(params.log_depth_bin))))
 
 
 def depth_range_m(depth_m: float, params: ObjectParams = ObjectParams(),

@@ -1,6 +1,6 @@
 import numpy as np
 
-from casnav.objects._box_kernels import best_centroid_box
+from casnav.objects._box_kernels import best_centroid_box, log_depth_mode
 
 
 def reference_best_centroid_box(points, keys, half_w, half_h):
@@ -30,3 +30,25 @@ def test_best_centroid_box_matches_reference(rng):
         ref_count, ref_c = reference_best_centroid_box(points, keys, half_w, half_h)
         assert count == ref_count
         assert np.array_equal(c, ref_c)  # bit for bit, as numpy's mean
+
+
+def reference_log_depth_mode(logz, lo, bin_width):
+    """Slow, obvious: histogram, smoothed counts, first best bin, median of it and its neighbours."""
+    bins = [int(np.floor((v - lo) / bin_width)) for v in logz]
+    counts = [bins.count(b) for b in range(max(bins) + 1)]
+    smooth = [sum(counts[max(b - 1, 0):b + 2]) for b in range(len(counts))]
+    best = smooth.index(max(smooth))
+    return float(np.median([v for v, b in zip(logz, bins) if abs(b - best) <= 1]))
+
+
+def test_log_depth_mode_matches_reference(rng):
+    lo, bin_width = np.log(0.3), 0.1
+    for trial in range(30):
+        n = int(rng.integers(1, 80))
+        z = rng.uniform(0.3, 30, n)
+        if trial % 2:  # an object among scattered depths
+            z[: n // 2] = rng.normal(6, 0.2, n // 2).clip(0.3, 30)
+        if trial % 3 == 0:  # equal values, an even count
+            z[-2:] = z[0]
+        logz = np.log(z)
+        assert log_depth_mode(logz, lo, bin_width) == reference_log_depth_mode(logz, lo, bin_width)
