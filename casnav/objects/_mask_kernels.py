@@ -91,30 +91,44 @@ def ground_gradient(disparity_px, dy, thresh, out):
     smooth = np.empty((h, w), np.float32)
     nan = np.float32(np.nan)
     eps = np.float32(1e-6)
+    # one row, borders replicated, as float64 with invalid pixels 0 (and their validity 1 / 0):
+    # summing all 5 taps in order then equals summing the valid ones (up to the sign of a zero
+    # sum, which no comparison below sees), without a branch per tap
+    val = np.empty(w + 2 * r)
+    valid = np.empty(w + 2 * r)
     for y in range(h):
         row = disparity_px[y]
+        for i in range(w + 2 * r):
+            v = row[min(max(i - r, 0), w - 1)]
+            ok = np.isfinite(v)
+            val[i] = v if ok else 0.0
+            valid[i] = 1.0 if ok else 0.0
         for x in range(w):
             s = 0.0
             c = 0.0
-            for k in range(-r, r + 1):
-                v = row[min(max(x + k, 0), w - 1)]
-                if np.isfinite(v):
-                    s += v
-                    c += 1.0
+            for k in range(2 * r + 1):
+                s += val[x + k]
+                c += valid[x + k]
             den = np.float32(c * scale)
             smooth[y, x] = np.float32(s * scale) / max(den, eps) if den > 0 else nan
     fdy = np.float32(dy)
     for y in range(h):
+        has_up = y >= dy
+        has_down = y + dy < h
+        cur = smooth[y]
+        above = smooth[y - dy] if has_up else cur
+        below = smooth[y + dy] if has_down else cur
+        o = out[y]
         for x in range(w):
-            up = (smooth[y, x] - smooth[y - dy, x]) / fdy if y >= dy else nan
-            down = (smooth[y + dy, x] - smooth[y, x]) / fdy if y + dy < h else nan
+            up = (cur[x] - above[x]) / fdy if has_up else nan
+            down = (below[x] - cur[x]) / fdy if has_down else nan
             if up != up:
                 g = down
             elif down != down:
                 g = up
             else:
                 g = min(up, down)
-            out[y, x] = (g if g == g else np.float32(0.0)) >= thresh
+            o[x] = (g if g == g else np.float32(0.0)) >= thresh
 
 
 @njit(nogil=True, cache=True)
