@@ -20,8 +20,8 @@ from collections import deque
 
 import numpy as np
 
+from casnav.objects._expansion_kernels import pair_ratio_stats
 from casnav.objects.params import ObjectParams
-from casnav.objects.stats import median
 
 MAD_TO_SIGMA = 1.4826       # robust sigma of a Gaussian from its median absolute deviation
 MEDIAN_EFFICIENCY = 1.2533  # sigma of a sample median / sigma of a sample mean (Gaussian)
@@ -58,16 +58,6 @@ class PointHistory:
         return None
 
 
-_PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _pairs(k: int) -> tuple[np.ndarray, np.ndarray]:
-    """(i, j) index arrays of all pairs i < j of k points (cached per k)."""
-    if k not in _PAIRS:
-        _PAIRS[k] = np.triu_indices(k, 1)
-    return _PAIRS[k]
-
-
 def expansion_ratio(now_px: np.ndarray, then_px: np.ndarray,
                     params: ObjectParams = ObjectParams()) -> tuple[float, float] | None:
     """(e, sigma_e): median ratio of the pairwise distances now / then of the same points, and
@@ -83,19 +73,13 @@ def expansion_ratio(now_px: np.ndarray, then_px: np.ndarray,
     k = len(a)
     if k < 3:
         return None
-    i, j = _pairs(k)
-    db = b[i] - b[j]
-    da = a[i] - a[j]
-    d_then = np.sqrt(np.einsum("ij,ij->i", db, db))
-    ok = d_then >= params.expansion_min_pair_px
-    if int(np.count_nonzero(ok)) < 3:
+    stats = np.empty(3)  # the ratios' median, their median absolute deviation, the median distance then
+    if pair_ratio_stats(a, b, float(params.expansion_min_pair_px), stats) < 3:
         return None
-    d_then = d_then[ok]
-    ratio = np.sqrt(np.einsum("ij,ij->i", da[ok], da[ok])) / d_then
-    e = median(ratio)
-    spread = MAD_TO_SIGMA * median(np.abs(ratio - e))
+    e, mad, d_then = (float(v) for v in stats)
+    spread = MAD_TO_SIGMA * mad
     # a pair's ratio is at least as noisy as two tracked points at each end of its distance
-    floor = 2.0 * params.expansion_track_sigma_px / median(d_then)
+    floor = 2.0 * params.expansion_track_sigma_px / d_then
     return e, MEDIAN_EFFICIENCY * max(spread, floor) / math.sqrt(k)
 
 
