@@ -211,3 +211,37 @@ def profile_box(labels, label, x0, y0, x1, y1, min_profile_frac, box):
                 lo = i
     box[1], box[3] = y0 + lo, y0 + hi + 1
     return total
+
+
+@njit(nogil=True, cache=True)
+def count_near_label(labels, label, x0, y0, x1, y1, footprint, xs, ys):
+    """How many of the pixels (xs[k], ys[k]) lie inside the window [x0, x1) x [y0, y1) with a
+    ``label`` pixel of the window at an offset the footprint holds: the mask of the label in the
+    window dilated by the footprint (cv2.dilate, anchor at its centre, nothing beyond the
+    window), read at those pixels.
+
+    labels: (H, W) uint16.  footprint: (2r + 1, 2r + 1) uint8, nonzero = in.  xs, ys: (K,) int64 px."""
+    r_y = footprint.shape[0] // 2
+    r_x = footprint.shape[1] // 2
+    n = 0
+    for k in range(xs.size):
+        x, y = xs[k], ys[k]
+        if x < x0 or x >= x1 or y < y0 or y >= y1:
+            continue
+        hit = False
+        for oy in range(-r_y, r_y + 1):
+            qy = y + oy
+            if qy < y0 or qy >= y1:
+                continue
+            for ox in range(-r_x, r_x + 1):
+                qx = x + ox
+                if qx < x0 or qx >= x1 or footprint[oy + r_y, ox + r_x] == 0:
+                    continue
+                if labels[qy, qx] == label:
+                    hit = True
+                    break
+            if hit:
+                break
+        if hit:
+            n += 1
+    return n

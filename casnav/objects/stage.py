@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from casnav.objects._mask_kernels import count_near_label
 from casnav.objects.boxes import BoxFit, box_gap_px, find_objects, fits_largest_object
 from casnav.objects.expansion import PointHistory, expansion_ratio, range_rate_from_expansion
 from casnav.objects.ground import fit_ground_plane, on_ground_plane
@@ -201,20 +202,15 @@ class ObjectTracker:
                       if dets[k].depth_m - dets[j].depth_m >= 2 * p.object_depth_extent_m]
             if not behind:
                 continue
-            # the nearer mask widened by the radius, over its window grown by the radius only
+            # the nearer mask widened by the radius (a disk), over its window grown by the radius only
             x0, y0 = max(0, windows[j][0] - r), max(0, windows[j][1] - r)
             x1, y1 = min(w, windows[j][2] + r), min(h, windows[j][3] + r)
-            near = cv2.dilate((labels[y0:y1, x0:x1] == j + 1).astype(np.uint8), disk) > 0
             for k in behind:
                 if k in drop:
                     continue
-                si = np.rint(seeds_of[k]).astype(np.int64)
-                xi = np.minimum(np.maximum(si[:, 0], 0), w - 1) - x0
-                yi = np.minimum(np.maximum(si[:, 1], 0), h - 1) - y0
-                inside = (xi >= 0) & (xi < x1 - x0) & (yi >= 0) & (yi < y1 - y0)
-                on = np.zeros(len(si), bool)
-                on[inside] = near[yi[inside], xi[inside]]
-                if np.count_nonzero(on) / on.size >= p.contour_max_frac:
+                xi, yi = _pixel_index(seeds_of[k][:, 0], w), _pixel_index(seeds_of[k][:, 1], h)
+                n_on = count_near_label(labels, labels.dtype.type(j + 1), x0, y0, x1, y1, disk, xi, yi)
+                if n_on / len(xi) >= p.contour_max_frac:
                     drop.add(k)
         if not drop:
             return dets, labels

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from casnav.objects._mask_kernels import extend_down, ground_gradient, grow_region, profile_box
+from casnav.objects._mask_kernels import count_near_label, extend_down, ground_gradient, grow_region, profile_box
 
 
 def reference_grow(depth, blocked, labels, seeds, label, z_lo, z_hi, step_abs, step_rel, x0, y0, x1, y1,
@@ -189,3 +189,21 @@ def test_profile_box_matches_reference(rng):
             assert (tuple(box), n) == ref
     empty = np.zeros((10, 10), np.uint16)
     assert profile_box(empty, np.uint16(1), 0, 0, 10, 10, 0.25, np.empty(4, np.int64)) == 0
+
+
+def test_count_near_label_equals_dilation(rng):
+    for trial in range(12):
+        labels = np.zeros((50, 60), np.uint16)
+        labels[rng.random(labels.shape) < 0.01] = 5
+        ya, xa = rng.integers(0, 40, 2)
+        labels[ya:ya + 12, xa:xa + 8] = 5  # the nearer mask
+        labels[rng.random(labels.shape) < 0.05] = 2  # another label
+        r = int(rng.integers(0, 6))
+        disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+        x0, y0 = int(rng.integers(0, 15)), int(rng.integers(0, 15))
+        x1, y1 = int(rng.integers(x0 + 1, 61)), int(rng.integers(y0 + 1, 51))
+        xs, ys = rng.integers(0, 60, 40), rng.integers(0, 50, 40)
+        near = cv2.dilate((labels[y0:y1, x0:x1] == 5).astype(np.uint8), disk) > 0
+        inside = (xs >= x0) & (xs < x1) & (ys >= y0) & (ys < y1)
+        ref = int(near[ys[inside] - y0, xs[inside] - x0].sum())
+        assert count_near_label(labels, np.uint16(5), x0, y0, x1, y1, disk, xs, ys) == ref
