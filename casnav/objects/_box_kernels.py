@@ -85,3 +85,47 @@ def log_depth_mode(log_depth, lo, bin_width):
     near = np.sort(near[:m])
     h = m // 2
     return near[h] if m % 2 else (near[h - 1] + near[h]) / 2
+
+
+@njit(nogil=True, cache=True)
+def _median(a):
+    """Median of a non-empty (n,) float64 array (the mean of the middle two for even n)."""
+    s = np.sort(a)
+    h = s.size // 2
+    return s[h] if s.size % 2 else (s[h - 1] + s[h]) / 2
+
+
+@njit(nogil=True, cache=True)
+def refine_centre(points_px, half_w_px, half_h_px, centre, inliers):
+    """The inliers of the box of half-size (half_w_px, half_h_px) centred on ``centre``
+    (|p_x − c_x| < half_w_px and |p_y − c_y| < half_h_px), and its refinement: the box centred
+    on the inliers' median (x, y) replaces it when it holds at least as many points.
+
+    points_px: (N, 2) float64 px.  centre: (2,) float64 px, in/out.  inliers: (N,) bool out,
+    the final box's. Returns their number."""
+    n = points_px.shape[0]
+    count = 0
+    for i in range(n):
+        inliers[i] = abs(points_px[i, 0] - centre[0]) < half_w_px and abs(points_px[i, 1] - centre[1]) < half_h_px
+        count += inliers[i]
+    if count == 0:
+        return 0
+    xs = np.empty(count)
+    ys = np.empty(count)
+    m = 0
+    for i in range(n):
+        if inliers[i]:
+            xs[m] = points_px[i, 0]
+            ys[m] = points_px[i, 1]
+            m += 1
+    rx, ry = _median(xs), _median(ys)
+    count_r = 0
+    for i in range(n):
+        if abs(points_px[i, 0] - rx) < half_w_px and abs(points_px[i, 1] - ry) < half_h_px:
+            count_r += 1
+    if count_r < count:
+        return count
+    centre[0], centre[1] = rx, ry
+    for i in range(n):
+        inliers[i] = abs(points_px[i, 0] - rx) < half_w_px and abs(points_px[i, 1] - ry) < half_h_px
+    return count_r

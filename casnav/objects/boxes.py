@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from casnav.objects._box_kernels import SAMPLE_POINTS, best_centroid_box, log_depth_mode
+from casnav.objects._box_kernels import SAMPLE_POINTS, best_centroid_box, log_depth_mode, refine_centre
 from casnav.objects.params import ObjectParams
 from casnav.objects.stats import median
 
@@ -133,12 +133,8 @@ def ransac_box(points_px: np.ndarray, size_px: tuple[float, float], iterations: 
         # 3 distinct indices per hypothesis: those of the 3 smallest of uniform keys per row
         c = np.empty(2)
         best_centroid_box(p, rng.random((iterations, n)), w / 2, h / 2, c)
-    inl = (np.abs(p[:, 0] - c[0]) < w / 2) & (np.abs(p[:, 1] - c[1]) < h / 2)
-    if inl.any():
-        refined = np.array([median(p[inl, 0]), median(p[inl, 1])])
-        inl_r = (np.abs(p[:, 0] - refined[0]) < w / 2) & (np.abs(p[:, 1] - refined[1]) < h / 2)
-        if inl_r.sum() >= inl.sum():
-            c, inl = refined, inl_r
+    inl = np.empty(n, bool)
+    refine_centre(p, w / 2, h / 2, c, inl)
     box = (float(c[0] - w / 2), float(c[1] - h / 2), float(c[0] + w / 2), float(c[1] + h / 2))
     return box, inl
 

@@ -1,6 +1,6 @@
 import numpy as np
 
-from casnav.objects._box_kernels import best_centroid_box, log_depth_mode
+from casnav.objects._box_kernels import best_centroid_box, log_depth_mode, refine_centre
 
 
 def reference_best_centroid_box(points, keys, half_w, half_h):
@@ -52,3 +52,30 @@ def test_log_depth_mode_matches_reference(rng):
             z[-2:] = z[0]
         logz = np.log(z)
         assert log_depth_mode(logz, lo, bin_width) == reference_log_depth_mode(logz, lo, bin_width)
+
+
+def reference_refine_centre(points, half_w, half_h, centre):
+    """Slow, obvious: the inliers, the box at their median, kept when it holds as many."""
+    def inside(c):
+        return (np.abs(points[:, 0] - c[0]) < half_w) & (np.abs(points[:, 1] - c[1]) < half_h)
+    inl = inside(centre)
+    if inl.any():
+        refined = np.array([np.median(points[inl, 0]), np.median(points[inl, 1])])
+        if inside(refined).sum() >= inl.sum():
+            return refined, inside(refined)
+    return centre, inl
+
+
+def test_refine_centre_matches_reference(rng):
+    for trial in range(30):
+        n = int(rng.integers(1, 60))
+        points = np.column_stack([rng.uniform(0, 320, n), rng.uniform(0, 240, n)])
+        points[: n // 2] = rng.normal((100, 80), (6, 15), (n // 2, 2))
+        centre = np.array([100.0, 80.0]) + rng.normal(0, 8, 2)
+        if trial % 7 == 0:
+            centre += 500  # no inliers
+        half_w, half_h = rng.uniform(3, 40), rng.uniform(5, 60)
+        ref_c, ref_inl = reference_refine_centre(points, half_w, half_h, centre.copy())
+        inl = np.empty(n, bool)
+        count = refine_centre(points, half_w, half_h, centre, inl)
+        assert np.array_equal(centre, ref_c) and np.array_equal(inl, ref_inl) and count == ref_inl.sum()
