@@ -11,6 +11,8 @@ off pixels whose vertical disparity gradient is that of the ground plane seen fr
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from casnav.objects._mask_kernels import ROW_AVERAGE_HALF_PX, extend_down, ground_gradient, grow_region, profile_box
@@ -55,13 +57,15 @@ def object_window(seeds_px: np.ndarray, depth_m: float, f_px: float, image_size:
     c = s.mean(axis=0)
     px_per_m = f_px / depth_m
     lo, hi = s.min(axis=0), s.max(axis=0) + 1
-    margin = np.array([params.mask_margin_x_m, params.mask_margin_y_m]) * px_per_m
-    half_max = np.array([params.max_width_m, params.max_height_m]) * px_per_m / 2
-    x0, y0 = np.minimum(np.maximum(lo - margin, c - half_max), lo)
-    x1, y1 = np.maximum(np.minimum(hi + margin, c + half_max), hi)
     w, h = image_size
-    return (int(max(0, np.floor(x0))), int(max(0, np.floor(y0))),
-            int(min(w, np.ceil(x1))), int(min(h, np.ceil(y1))))
+    bounds = []  # per axis, in float arithmetic (numpy's per-call cost on (2,) arrays is most of it)
+    for a, margin_m, max_m in ((0, params.mask_margin_x_m, params.max_width_m),
+                               (1, params.mask_margin_y_m, params.max_height_m)):
+        lo_a, hi_a, c_a = float(lo[a]), float(hi[a]), float(c[a])
+        margin, half_max = margin_m * px_per_m, max_m * px_per_m / 2
+        bounds.append((min(max(lo_a - margin, c_a - half_max), lo_a), max(min(hi_a + margin, c_a + half_max), hi_a)))
+    (x0, x1), (y0, y1) = bounds
+    return (max(0, math.floor(x0)), max(0, math.floor(y0)), min(w, math.ceil(x1)), min(h, math.ceil(y1)))
 
 
 def grow_object_mask(depth_m: np.ndarray, blocked: np.ndarray, labels: np.ndarray,

@@ -103,7 +103,7 @@ class ObjectTracker:
         if p.pair_min_residual_sigma > 0:
             res = np.asarray(motion.residual, np.float64).reshape(-1)
             if res.shape == moving.shape:
-                strong = np.nan_to_num(res[moving], nan=0.0) >= p.pair_min_residual_sigma
+                strong = res[moving] >= p.pair_min_residual_sigma  # NaN: not strong (the threshold is > 0)
         fits = find_objects(pts, z, self.rig.f_px, p, self.rng, baseline_m=self.rig.baseline_m,
                             sigma_disparity_px=self._point_disparity_sigma(depth, pts), strong=strong)
         if not fits:
