@@ -245,3 +245,18 @@ def count_near_label(labels, label, x0, y0, x1, y1, footprint, xs, ys):
         if hit:
             n += 1
     return n
+
+
+@njit(nogil=True, cache=True)
+def label_depths(depth_m, labels, label, x0, y0, x1, y1, out):
+    """The depths of ``label``'s pixels in the window [x0, x1) x [y0, y1), row by row, into
+    out[:n] (the window's depth_m[labels == label]); returns n.
+
+    depth_m: (H, W) m.  labels: (H, W) uint16.  out: (≥ window size,) of depth_m's dtype."""
+    n = 0
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            if labels[y, x] == label:
+                out[n] = depth_m[y, x]
+                n += 1
+    return n

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from casnav.objects._mask_kernels import count_near_label
+from casnav.objects._mask_kernels import count_near_label, label_depths
+from casnav.objects._seed_kernels import box_seed_keep, count_on_ground, fill_missing_depths
 from casnav.objects.boxes import BoxFit, box_gap_px, find_objects, fits_largest_object
 from casnav.objects.expansion import PointHistory, expansion_ratio, range_rate_from_expansion
 from casnav.objects.ground import fit_ground_plane, on_ground_plane
@@ -48,14 +49,8 @@ def point_depths(motion: MotionEstimate, depth: DepthMap) -> np.ndarray:
     """(N,) float64 metres: each point's depth from the motion stage, else from the depth map at
     its pixel (NaN when neither is valid)."""
     z = np.asarray(motion.depth_m, np.float64).copy()
-    miss = ~np.isfinite(z)
-    if miss.any() and len(z):
-        h, w = depth.depth_m.shape
-        p = np.rint(np.asarray(motion.points_px, np.float64)[miss]).astype(np.int64)
-        inside = (p[:, 0] >= 0) & (p[:, 0] < w) & (p[:, 1] >= 0) & (p[:, 1] < h)
-        vals = np.full(len(p), np.nan)
-        vals[inside] = depth.depth_m[p[inside, 1], p[inside, 0]]
-        z[miss] = vals
+    if len(z):
+        fill_missing_depths(np.asarray(motion.points_px, np.float64).reshape(-1, 2), depth.depth_m, z)
     return z
 
 
@@ -153,8 +148,10 @@ class ObjectTracker:
             pbox = (seeds[:, 0].min(), seeds[:, 1].min(), seeds[:, 0].max() + 1, seeds[:, 1].max() + 1)
             box, zobj = None, median(z[idx])
             if p.mask_enabled:
-                sel = labels[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]] == k + 1
-                if int(sel.sum()) >= p.mask_min_px:
+                x0, y0, x1, y1 = windows[k]
+                mask_depths = np.empty((y1 - y0) * (x1 - x0), depth.depth_m.dtype)
+                n_mask = label_depths(depth.depth_m, labels, labels.dtype.type(k + 1), x0, y0, x1, y1, mask_depths)
+                if n_mask >= p.mask_min_px:
                     mb = mask_box(labels, k + 1, windows[k], p.mask_profile_frac)
                     with np.errstate(divide="ignore"):
                         seed_d = self.rig.f_px * self.rig.baseline_m / z[idx]
@@ -163,8 +160,7 @@ class ObjectTracker:
                         s_in = seeds[keep]
                         pbox = (s_in[:, 0].min(), s_in[:, 1].min(), s_in[:, 0].max() + 1, s_in[:, 1].max() + 1)
                     box = (min(mb[0], pbox[0]), min(mb[1], pbox[1]), max(mb[2], pbox[2]), max(mb[3], pbox[3]))
-                    dwin = depth.depth_m[windows[k][1]:windows[k][3], windows[k][0]:windows[k][2]]
-                    zobj = median(dwin[sel])
+                    zobj = median(mask_depths[:n_mask])
             if box is None:  # the paper's box: the size prior(s), holding all the points
                 fb = [f.box for f in group]
                 box = (min(min(b[0] for b in fb), pbox[0]), min(min(b[1] for b in fb), pbox[1]),
@@ -232,13 +228,10 @@ class ObjectTracker:
         keep = np.ones(len(seeds), bool)
         if ground is None:
             return keep
-        h, w = labels.shape
-        si = np.rint(seeds).astype(np.int64)
-        ok = (si[:, 0] >= 0) & (si[:, 0] < w) & (si[:, 1] >= 0) & (si[:, 1] < h)
-        y, x = si[ok, 1], si[ok, 0]
-        keep[ok] = (labels[y, x] == label) | ~ground[y, x]
-        if seed_disparity_px is not None and min_disparity_px > 0:
-            keep |= ~(np.asarray(seed_disparity_px, np.float64) >= min_disparity_px)
+        if seed_disparity_px is None:
+            seed_disparity_px, min_disparity_px = np.zeros(len(seeds)), 0.0
+        box_seed_keep(np.asarray(seeds, np.float64), labels, labels.dtype.type(label), ground,
+                      np.asarray(seed_disparity_px, np.float64), float(min_disparity_px), keep)
         return keep
 
     def _ground_seed_min_disparity(self) -> float:
@@ -390,15 +383,15 @@ class ObjectTracker:
         depths, m; with ``ground_group_near_only`` a point counts as on the ground only where its
         disparity is at least ``_ground_seed_min_disparity`` (farther, the ground test reads the
         matcher's noise and the blur of a far car's bottom edge into the road below it)."""
-        h, w = ground.shape
-        xi, yi = _pixel_index(seeds[:, 0], w), _pixel_index(seeds[:, 1], h)
-        on = ground[yi, xi]
         p = self.params
-        if p.ground_group_near_only and depth_m is not None:
+        by_disparity = p.ground_group_near_only and depth_m is not None
+        d = np.zeros(len(seeds))
+        if by_disparity:
             with np.errstate(divide="ignore", invalid="ignore"):
                 d = self.rig.f_px * self.rig.baseline_m / np.asarray(depth_m, np.float64)
-            on = on & (d >= self._ground_seed_min_disparity())
-        return np.count_nonzero(on) / on.size > p.ground_max_frac
+        n_on = count_on_ground(np.asarray(seeds, np.float64), ground, d, by_disparity,
+                               float(self._ground_seed_min_disparity()))
+        return n_on / len(seeds) > p.ground_max_frac
 
     def _object(self, tr: Track) -> TrackedObject:
         w, h = self.rig.image_size

@@ -4,7 +4,8 @@ import cv2
 import numpy as np
 import pytest
 
-from casnav.objects._mask_kernels import count_near_label, extend_down, ground_gradient, grow_region, profile_box
+from casnav.objects._mask_kernels import (count_near_label, extend_down, ground_gradient, grow_region, label_depths,
+                                          profile_box)
 
 
 def reference_grow(depth, blocked, labels, seeds, label, z_lo, z_hi, step_abs, step_rel, x0, y0, x1, y1,
@@ -207,3 +208,11 @@ def test_count_near_label_equals_dilation(rng):
         inside = (xs >= x0) & (xs < x1) & (ys >= y0) & (ys < y1)
         ref = int(near[ys[inside] - y0, xs[inside] - x0].sum())
         assert count_near_label(labels, np.uint16(5), x0, y0, x1, y1, disk, xs, ys) == ref
+
+
+def test_label_depths_equal_the_masked_window(rng):
+    depth = rng.uniform(1, 20, (30, 40)).astype(np.float32)
+    labels = rng.integers(0, 4, (30, 40)).astype(np.uint16)
+    out = np.empty(25 * 30, np.float32)
+    n = label_depths(depth, labels, np.uint16(3), 5, 2, 35, 27, out)
+    np.testing.assert_array_equal(out[:n], depth[2:27, 5:35][labels[2:27, 5:35] == 3])
