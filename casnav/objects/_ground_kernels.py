@@ -61,6 +61,11 @@ def best_plane(x, y, d, tri, f_px, cx, cy, baseline_m, min_height_m, max_height_
     min_cos_down; its score is the number of samples i = 0, stride, 2·stride, … within tol_px.
     plane: (3,) float64 out, the best qualifying plane (the first of equal scores); returns its
     score, −1 when none qualifies (degenerate samples never do)."""
+    # the scored subset, contiguous: the count below then runs without a branch per sample
+    n_s = (d.shape[0] + stride - 1) // stride
+    xs, ys, ds = np.empty(n_s), np.empty(n_s), np.empty(n_s)
+    for s in range(n_s):
+        xs[s], ys[s], ds[s] = x[s * stride], y[s * stride], d[s * stride]
     best = -1
     for k in range(tri.shape[0]):
         i, j, m = tri[k, 0], tri[k, 1], tri[k, 2]
@@ -80,9 +85,8 @@ def best_plane(x, y, d, tri, f_px, cx, cy, baseline_m, min_height_m, max_height_
         if h < min_height_m or h > max_height_m or b / q < min_cos_down:
             continue
         n_in = 0
-        for s in range(0, d.shape[0], stride):
-            if abs(a * x[s] + b * y[s] + c - d[s]) <= tol_px:
-                n_in += 1
+        for s in range(n_s):
+            n_in += abs(a * xs[s] + b * ys[s] + c - ds[s]) <= tol_px
         if n_in > best:
             best = n_in
             plane[0] = a
