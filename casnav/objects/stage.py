@@ -59,6 +59,12 @@ def _pixel_index(coord_px: np.ndarray, size: int) -> np.ndarray:
     return np.minimum(np.maximum(np.rint(coord_px).astype(np.int64), 0), size - 1)
 
 
+def _points_box(points_px: np.ndarray) -> tuple:
+    """Box (x0, y0, x1, y1) px, x1/y1 exclusive (+1), of (K, 2) points px, K >= 1."""
+    lo, hi = points_px.min(axis=0), points_px.max(axis=0)
+    return (lo[0], lo[1], hi[0] + 1, hi[1] + 1)
+
+
 class ObjectTracker:
     """Boxes, dense masks, IDs, velocities and urgency of the independently moving objects."""
 
@@ -137,7 +143,7 @@ class ObjectTracker:
                 self._grow(depth, labels, seeds, fit.depth_m, label, win, blocked, plane_ground, plane_blocked)
                 windows.append(win)
                 mb = mask_box(labels, label, win)
-                sb = (seeds[:, 0].min(), seeds[:, 1].min(), seeds[:, 0].max() + 1, seeds[:, 1].max() + 1)
+                sb = _points_box(seeds)
                 group_boxes.append(sb if mb is None else
                                    (min(mb[0], sb[0]), min(mb[1], sb[1]), max(mb[2], sb[2]), max(mb[3], sb[3])))
             groups.append([fit])
@@ -145,7 +151,7 @@ class ObjectTracker:
         for k, group in enumerate(groups):
             idx = np.concatenate([f.point_idx for f in group])
             seeds = pts[idx]
-            pbox = (seeds[:, 0].min(), seeds[:, 1].min(), seeds[:, 0].max() + 1, seeds[:, 1].max() + 1)
+            pbox = _points_box(seeds)
             box, zobj = None, median(z[idx])
             if p.mask_enabled:
                 x0, y0, x1, y1 = windows[k]
@@ -158,7 +164,7 @@ class ObjectTracker:
                     keep = self._box_seeds(seeds, labels, k + 1, ground_px, seed_d, self._ground_seed_min_disparity())
                     if keep.any():  # seeds on the ground that the mask did not take do not widen it
                         s_in = seeds[keep]
-                        pbox = (s_in[:, 0].min(), s_in[:, 1].min(), s_in[:, 0].max() + 1, s_in[:, 1].max() + 1)
+                        pbox = _points_box(s_in)
                     box = (min(mb[0], pbox[0]), min(mb[1], pbox[1]), max(mb[2], pbox[2]), max(mb[3], pbox[3]))
                     zobj = median(mask_depths[:n_mask])
             if box is None:  # the paper's box: the size prior(s), holding all the points
@@ -321,7 +327,7 @@ class ObjectTracker:
         ``mask_depth_range_m`` of the group's (the far side of an oblique car, which the mode-depth
         split separates from its near side), and both together no larger than the largest object."""
         p = self.params
-        sb = (seeds[:, 0].min(), seeds[:, 1].min(), seeds[:, 0].max() + 1, seeds[:, 1].max() + 1)
+        sb = _points_box(seeds)
         best, best_gap = None, np.inf
         for k, (group, gb) in enumerate(zip(groups, group_boxes)):
             zg = median(np.array([f.depth_m for f in group]))
