@@ -194,23 +194,23 @@ def profile_box(labels, label, x0, y0, x1, y1, min_profile_frac, box):
     total = row_n.sum()
     if total == 0:
         return 0
-    col_min = min_profile_frac * _typical_count(col_n)
-    row_min = min_profile_frac * _typical_count(row_n)
-    lo, hi = -1, -1
-    for i in range(col_n.size):
-        if col_n[i] > col_min:
-            hi = i
-            if lo < 0:
-                lo = i
+    lo, hi = _first_last_above(col_n, min_profile_frac * _typical_count(col_n))
     box[0], box[2] = x0 + lo, x0 + hi + 1
-    lo, hi = -1, -1
-    for i in range(row_n.size):
-        if row_n[i] > row_min:
-            hi = i
-            if lo < 0:
-                lo = i
+    lo, hi = _first_last_above(row_n, min_profile_frac * _typical_count(row_n))
     box[1], box[3] = y0 + lo, y0 + hi + 1
     return total
+
+
+@njit(nogil=True, cache=True)
+def _first_last_above(counts, minimum):
+    """(first, last) index of the entries of (n,) ``counts`` above ``minimum``; (-1, -1) if none."""
+    lo, hi = -1, -1
+    for i in range(counts.size):
+        if counts[i] > minimum:
+            hi = i
+            if lo < 0:
+                lo = i
+    return lo, hi
 
 
 @njit(nogil=True, cache=True)

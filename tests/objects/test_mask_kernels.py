@@ -36,10 +36,16 @@ def reference_grow(depth, blocked, labels, seeds, label, z_lo, z_hi, step_abs, s
     return n
 
 
+def random_walk_depth(rng, z0_m, step_m, axis, invalid_frac):
+    """(40, 50) float32 depth, m: a random walk from z0_m along ``axis``, ``invalid_frac`` NaN."""
+    depth = (z0_m + np.cumsum(rng.normal(0, step_m, (40, 50)), axis=axis)).astype(np.float32)
+    depth[rng.random(depth.shape) < invalid_frac] = np.nan
+    return depth
+
+
 def test_grow_region_matches_reference(rng):
     for trial in range(5):
-        depth = (5 + np.cumsum(rng.normal(0, 0.08, (40, 50)), axis=1)).astype(np.float32)
-        depth[rng.random(depth.shape) < 0.05] = np.nan
+        depth = random_walk_depth(rng, 5, 0.08, 1, 0.05)
         blocked = rng.random(depth.shape) < 0.05
         seeds = np.column_stack([rng.integers(0, 40, 6), rng.integers(0, 50, 6)]).astype(np.int64)
         a = np.zeros(depth.shape, np.uint16)
@@ -139,8 +145,7 @@ def reference_extend_down(depth, ground, labels, label, x0, y0, x1, y1, rows_px,
 
 def test_extend_down_matches_reference(rng):
     for trial in range(10):
-        depth = (4 + np.cumsum(rng.normal(0, 0.05, (40, 50)), axis=0)).astype(np.float32)
-        depth[rng.random(depth.shape) < 0.03] = np.nan
+        depth = random_walk_depth(rng, 4, 0.05, 0, 0.03)
         ground = rng.random(depth.shape) < 0.9
         a = np.zeros(depth.shape, np.uint16)
         a[5:20, 10:30] = 3  # the object
