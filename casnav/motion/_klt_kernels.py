@@ -546,19 +546,6 @@ def usable_patch_ratios(prev_integral, integral, prev_pts, pts, side, dark, brig
 
 
 @njit(nogil=True, cache=True)
-def median(values):
-    """The median of values (N,) float64, none NaN, as np.median gives it (even N: the mean of
-    the two middle values, (a + b) / 2; NaN if N = 0)."""
-    v = np.sort(values)
-    n = v.size
-    if n == 0:
-        return np.nan
-    if n % 2:
-        return v[n // 2]
-    return (v[n // 2 - 1] + v[n // 2]) / 2.0
-
-
-@njit(nogil=True, cache=True)
 def kept_shifted(a, rows, step, fill):
     """(K, M) array of a's dtype: the rows ``rows`` (K,) int64 of a (N, M), C-contiguous, each
     moved ``step`` elements to the left, the last ``step`` elements = ``fill`` (a scalar of a's

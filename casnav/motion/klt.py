@@ -25,6 +25,7 @@ import math
 import cv2
 import numpy as np
 
+from casnav._stat_kernels import median
 from casnav.errors import CasnavError
 from casnav.motion import _klt_kernels as KK
 from casnav.motion import lucas_kanade
@@ -76,7 +77,7 @@ def exposure_gain(prev_integral: np.ndarray, integral: np.ndarray, prev_px: np.n
                                     int(p.exposure_patch_px), float(p.exposure_dark_dn), float(p.exposure_bright_dn))
     if len(ratios) < p.exposure_min_points:
         return None
-    return float(KK.median(ratios))
+    return float(median(ratios))
 
 
 def _shifted(a: np.ndarray, axis: int, last) -> np.ndarray:

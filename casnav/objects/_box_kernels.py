@@ -1,8 +1,11 @@
 """numba kernel of the boxes' RANSAC (``boxes.ransac_box``): 3-point centroid hypotheses of a
-fixed-size box, scored by the points they hold. Pure: imports only numpy and numba."""
+fixed-size box, scored by the points they hold. Pure: imports only numpy, numba and the shared
+median (``casnav._stat_kernels``)."""
 
 import numpy as np
 from numba import njit
+
+from casnav._stat_kernels import median
 
 SAMPLE_POINTS = 3  # points per hypothesis, whose centroid centres its box
 
@@ -82,17 +85,7 @@ def log_depth_mode(log_depth, lo, bin_width):
         if abs(bins[i] - best) <= 1:
             near[m] = log_depth[i]
             m += 1
-    near = np.sort(near[:m])
-    h = m // 2
-    return near[h] if m % 2 else (near[h - 1] + near[h]) / 2
-
-
-@njit(nogil=True, cache=True)
-def _median(a):
-    """Median of a non-empty (n,) float64 array (the mean of the middle two for even n)."""
-    s = np.sort(a)
-    h = s.size // 2
-    return s[h] if s.size % 2 else (s[h - 1] + s[h]) / 2
+    return median(near[:m])
 
 
 @njit(nogil=True, cache=True)
@@ -118,7 +111,7 @@ def refine_centre(points_px, half_w_px, half_h_px, centre, inliers):
             xs[m] = points_px[i, 0]
             ys[m] = points_px[i, 1]
             m += 1
-    rx, ry = _median(xs), _median(ys)
+    rx, ry = median(xs), median(ys)
     count_r = 0
     for i in range(n):
         if abs(points_px[i, 0] - rx) < half_w_px and abs(points_px[i, 1] - ry) < half_h_px:

@@ -1,15 +1,10 @@
 """numba kernel of the image expansion of an object's points (``expansion.expansion_ratio``).
-Pure: imports only numpy and numba."""
+Pure: imports only numpy, numba and the shared median (``casnav._stat_kernels``)."""
 
 import numpy as np
 from numba import njit
 
-
-@njit(nogil=True, cache=True)
-def _median_sorted(a):
-    """Median of a sorted non-empty (n,) float64 array (mean of the middle two for even n)."""
-    h = a.size // 2
-    return a[h] if a.size % 2 else (a[h - 1] + a[h]) / 2
+from casnav._stat_kernels import median_sorted
 
 
 @njit(nogil=True, cache=True)
@@ -41,8 +36,8 @@ def pair_ratio_stats(now_px, then_px, min_pair_px, out):
     if n == 0:
         return 0
     r = np.sort(ratio[:n])
-    e = _median_sorted(r)
+    e = median_sorted(r)
     out[0] = e
-    out[1] = _median_sorted(np.sort(np.abs(r - e)))
-    out[2] = _median_sorted(np.sort(d_then[:n]))
+    out[1] = median_sorted(np.sort(np.abs(r - e)))
+    out[2] = median_sorted(np.sort(d_then[:n]))
     return n

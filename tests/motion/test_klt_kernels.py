@@ -360,15 +360,6 @@ def test_patch_means_equal_the_numpy_reference_bit_for_bit(rng, side):
     np.testing.assert_array_equal(got, ref_patch_means(integral, pts, side))
 
 
-def test_median_equals_numpys_bit_for_bit(rng):
-    for n in list(range(1, 12)) + [64, 65, 499]:
-        v = rng.uniform(0.5, 1.5, n) * rng.choice([1.0, 1e-3, 1e3], n)
-        assert KK.median(v) == np.median(v)
-    v = np.array([1.0, 1.0 + 2.0 ** -52])  # a mean of two neighbours that rounds
-    assert KK.median(v) == np.median(v)
-    assert np.isnan(KK.median(np.zeros(0)))
-
-
 def ref_laplacian_block_mean_abs(img, block):
     """The direct 3x3 stencil at every interior pixel and a per-tile sum, in integers."""
     im = img.astype(np.int64)
