@@ -93,12 +93,13 @@ def _shifted(a: np.ndarray, axis: int, last) -> np.ndarray:
     return out
 
 
-# the per-track arrays of a TrackWindow, (N, W, ...), and what a new frame's column starts as
-# (keep_and_advance; its test against keep + advance fails if an array is missing here)
-_TRACK_FILLS = (("xy", np.float32(np.nan)), ("disparity_px", np.float32(np.nan)),
-                ("sigma_disparity_px", np.float32(np.nan)), ("on_edge", False), ("cov_px2", np.float64(np.nan)),
-                ("edge_normal", np.float32(np.nan)), ("near_disparity_px", np.float32(np.nan)),
-                ("far_disparity_px", np.float32(np.nan)))
+# the per-track arrays of a TrackWindow, (N, W, ...): name, dtype, shape per frame, and what a
+# column starts as (a new frame's, a new track's, a forgotten one's); every method that adds,
+# drops or shifts tracks goes through this list
+_TRACK_ARRAYS = (("xy", np.float32, (2,), np.nan), ("disparity_px", np.float32, (), np.nan),
+                 ("sigma_disparity_px", np.float32, (), np.nan), ("on_edge", np.bool_, (), False),
+                 ("cov_px2", np.float64, (3,), np.nan), ("edge_normal", np.float32, (2,), np.nan),
+                 ("near_disparity_px", np.float32, (), np.nan), ("far_disparity_px", np.float32, (), np.nan))
 
 
 class TrackWindow:
@@ -128,14 +129,8 @@ class TrackWindow:
     def __init__(self, window: int):
         self.W = int(window)
         self.ids = np.zeros(0, np.int64)
-        self.xy = np.zeros((0, self.W, 2), np.float32)
-        self.disparity_px = np.zeros((0, self.W), np.float32)
-        self.sigma_disparity_px = np.zeros((0, self.W), np.float32)
-        self.on_edge = np.zeros((0, self.W), bool)
-        self.cov_px2 = np.full((0, self.W, 3), np.nan)
-        self.edge_normal = np.full((0, self.W, 2), np.nan, np.float32)
-        self.near_disparity_px = np.full((0, self.W), np.nan, np.float32)
-        self.far_disparity_px = np.full((0, self.W), np.nan, np.float32)
+        for name, dtype, shape, fill in _TRACK_ARRAYS:
+            setattr(self, name, np.full((0, self.W) + shape, fill, dtype))
         self.t_s = np.full(self.W, np.nan)
         self.frame_index = np.full(self.W, -1, np.int64)
         self.pose = np.full((self.W, 4, 4), np.nan)
@@ -151,38 +146,25 @@ class TrackWindow:
 
     def keep(self, mask: np.ndarray) -> None:
         self.ids = self.ids[mask]
-        self.xy = self.xy[mask]
-        self.disparity_px = self.disparity_px[mask]
-        self.sigma_disparity_px = self.sigma_disparity_px[mask]
-        self.on_edge = self.on_edge[mask]
-        self.cov_px2 = self.cov_px2[mask]
-        self.edge_normal = self.edge_normal[mask]
-        self.near_disparity_px = self.near_disparity_px[mask]
-        self.far_disparity_px = self.far_disparity_px[mask]
+        for name, *_ in _TRACK_ARRAYS:
+            setattr(self, name, getattr(self, name)[mask])
 
     def forget_history(self, mask: np.ndarray) -> None:
         """Treat the tracks where mask (N,) is True as born in the current frame: their earlier
         columns become unknown (e.g. a slipped track: its past was another point's)."""
         m = np.asarray(mask, bool)
-        self.xy[m, :-1] = np.nan
-        self.disparity_px[m, :-1] = np.nan
-        self.sigma_disparity_px[m, :-1] = np.nan
-        self.on_edge[m, :-1] = False
-        self.cov_px2[m, :-1] = np.nan
-        self.edge_normal[m, :-1] = np.nan
-        self.near_disparity_px[m, :-1] = np.nan
-        self.far_disparity_px[m, :-1] = np.nan
+        for name, _, _, fill in _TRACK_ARRAYS:
+            getattr(self, name)[m, :-1] = fill
 
     def advance(self, new_xy: np.ndarray, t_s: float, frame_index: int) -> None:
         """Shift the window by one frame; new_xy (N, 2) are the surviving tracks' new positions."""
-        self.xy = _shifted(self.xy, 1, new_xy)
-        self.disparity_px = _shifted(self.disparity_px, 1, np.nan)
-        self.sigma_disparity_px = _shifted(self.sigma_disparity_px, 1, np.nan)
-        self.on_edge = _shifted(self.on_edge, 1, False)
-        self.cov_px2 = _shifted(self.cov_px2, 1, np.nan)
-        self.edge_normal = _shifted(self.edge_normal, 1, np.nan)
-        self.near_disparity_px = _shifted(self.near_disparity_px, 1, np.nan)
-        self.far_disparity_px = _shifted(self.far_disparity_px, 1, np.nan)
+        for name, _, _, fill in _TRACK_ARRAYS:
+            setattr(self, name, _shifted(getattr(self, name), 1, fill))
+        self.xy[:, -1] = new_xy
+        self._advance_frames(t_s, frame_index)
+
+    def _advance_frames(self, t_s: float, frame_index: int) -> None:
+        """Shift the per-frame arrays by one frame (the new one at time t_s, counter frame_index)."""
         self.t_s = _shifted(self.t_s, 0, t_s)
         self.frame_index = _shifted(self.frame_index, 0, frame_index)
         self.pose = _shifted(self.pose, 0, np.nan)
@@ -193,32 +175,22 @@ class TrackWindow:
         tracks' new positions), each track array gathered and shifted in one pass."""
         rows = np.flatnonzero(mask)
         self.ids = self.ids[rows]
-        for name, fill in _TRACK_FILLS:
+        for name, dtype, _, fill in _TRACK_ARRAYS:
             a = getattr(self, name)
             per_frame = math.prod(a.shape[2:])  # values per track and frame
-            shifted = KK.kept_shifted(a.reshape(len(a), self.W * per_frame), rows, per_frame, fill)
+            shifted = KK.kept_shifted(a.reshape(len(a), self.W * per_frame), rows, per_frame, dtype(fill))
             setattr(self, name, shifted.reshape((len(rows),) + a.shape[1:]))
         self.xy[:, -1] = new_xy
-        self.t_s = _shifted(self.t_s, 0, t_s)
-        self.frame_index = _shifted(self.frame_index, 0, frame_index)
-        self.pose = _shifted(self.pose, 0, np.nan)
-        self.hom = _shifted(self.hom, 0, np.nan)
+        self._advance_frames(t_s, frame_index)
 
     def add(self, ids: np.ndarray, xy: np.ndarray) -> None:
         """Start tracks at the current frame."""
         n = ids.size
-        nxy = np.full((n, self.W, 2), np.nan, np.float32)
-        nxy[:, -1] = xy
         self.ids = np.concatenate([self.ids, ids.astype(np.int64)])
-        self.xy = np.concatenate([self.xy, nxy])
-        nan = np.full((n, self.W), np.nan, np.float32)
-        self.disparity_px = np.concatenate([self.disparity_px, nan])
-        self.sigma_disparity_px = np.concatenate([self.sigma_disparity_px, nan.copy()])
-        self.on_edge = np.concatenate([self.on_edge, np.zeros((n, self.W), bool)])
-        self.cov_px2 = np.concatenate([self.cov_px2, np.full((n, self.W, 3), np.nan)])
-        self.edge_normal = np.concatenate([self.edge_normal, np.full((n, self.W, 2), np.nan, np.float32)])
-        self.near_disparity_px = np.concatenate([self.near_disparity_px, np.full((n, self.W), np.nan, np.float32)])
-        self.far_disparity_px = np.concatenate([self.far_disparity_px, np.full((n, self.W), np.nan, np.float32)])
+        for name, dtype, shape, fill in _TRACK_ARRAYS:
+            setattr(self, name, np.concatenate([getattr(self, name), np.full((n, self.W) + shape, fill, dtype)]))
+        if n:
+            self.xy[-n:, -1] = xy
 
     def span_frames(self) -> np.ndarray:
         """(N,) int number of window frames each track has been seen in (1 = born now)."""
