@@ -42,25 +42,14 @@ class GroundPlane:
         return self.a * x + self.b * y + self.c
 
 
-def plane_heights_m(planes: np.ndarray, f_px: float, cx: float, cy: float,
-                    baseline_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """For (K, 3) planes (a, b, c) of d = a·x + b·y + c: ((K,) the camera's distance to each, m;
-    (K,) the cosine between its normal and the image's down axis); inf / 0 for degenerate ones."""
-    planes = np.asarray(planes, np.float64).reshape(-1, 3)
-    a, b, c = planes[:, 0], planes[:, 1], planes[:, 2]
-    cz = (c + a * cx + b * cy) / f_px  # = B·n_z/h
-    k = np.sqrt(a * a + b * b + cz * cz)  # = B/h
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return (np.where(k > 0, baseline_m / k, np.inf), np.where(k > 0, b / k, 0.0))
-
-
-def _plane_height_m(plane, f_px: float, cx: float, cy: float, baseline_m: float) -> tuple[float, float]:
-    """``plane_heights_m`` of one plane (a, b, c) in float arithmetic (the same operations, without
-    numpy's per-call cost on (1,) arrays)."""
+def plane_height_m(plane, f_px: float, cx: float, cy: float, baseline_m: float) -> tuple[float, float]:
+    """For a plane (a, b, c) of d = a·x + b·y + c: (the camera's distance to it, m; the cosine
+    between its normal and the image's down axis); (inf, 0) for a degenerate one. In float
+    arithmetic: numpy's per-call cost on a single plane is most of the work."""
     a, b, c = float(plane[0]), float(plane[1]), float(plane[2])
     f_px, cx, cy, baseline_m = float(f_px), float(cx), float(cy), float(baseline_m)
-    cz = (c + a * cx + b * cy) / f_px
-    k = math.sqrt(a * a + b * b + cz * cz)
+    cz = (c + a * cx + b * cy) / f_px  # = B·n_z/h
+    k = math.sqrt(a * a + b * b + cz * cz)  # = B/h
     return (baseline_m / k, b / k) if k > 0 else (math.inf, 0.0)
 
 
@@ -96,10 +85,10 @@ def fit_ground_plane(disparity_px: np.ndarray, f_px: float, cx: float, cy: float
     ata, atb = np.empty((3, 3)), np.empty(3)
     K.inlier_normal_equations(*(float(v) for v in best), x, y, d, float(p.ground_fit_tol_px), ata, atb)
     plane = np.linalg.solve(ata, atb) if abs(np.linalg.det(ata)) > 1e-9 else best
-    h, cos_down = _plane_height_m(plane, f_px, cx, cy, baseline_m)
+    h, cos_down = plane_height_m(plane, f_px, cx, cy, baseline_m)
     if not (p.ground_min_height_m <= h <= p.ground_max_height_m and cos_down >= cos_min):
         plane = best  # the refinement left the plausible range: keep the best sample's plane
-        h, _ = _plane_height_m(plane, f_px, cx, cy, baseline_m)
+        h, _ = plane_height_m(plane, f_px, cx, cy, baseline_m)
     return GroundPlane(float(plane[0]), float(plane[1]), float(plane[2]), float(h))
 
 

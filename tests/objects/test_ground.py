@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from casnav.objects.ground import GroundPlane, fit_ground_plane, on_ground_plane, plane_heights_m
+from casnav.objects.ground import GroundPlane, fit_ground_plane, on_ground_plane, plane_height_m
 from casnav.objects.params import ObjectParams
 
 W, H = 320, 240
@@ -38,8 +38,8 @@ def scene(height_m=1.5, pitch_deg=6.0, roll_deg=8.0, noise_px=0.1, rng=None):
 def test_height_and_normal_of_a_level_ground():
     a, b, c = plane_coeffs(1.6, 0.0, 0.0)
     assert a == pytest.approx(0.0) and b == pytest.approx(B_M / 1.6)
-    h, cos_down = plane_heights_m(np.array([[a, b, c], plane_coeffs(1.2, 10.0, 20.0), [0.0, 0.0, 0.0]]),
-                                  F_PX, CX, CY, B_M)
+    h, cos_down = zip(*(plane_height_m(plane, F_PX, CX, CY, B_M)
+                        for plane in ([a, b, c], plane_coeffs(1.2, 10.0, 20.0), [0.0, 0.0, 0.0])))
     assert h[:2] == pytest.approx([1.6, 1.2])
     assert cos_down[:2] == pytest.approx([1.0, np.cos(np.radians(20.0)) * np.cos(np.radians(10.0))])
     assert h[2] == np.inf and cos_down[2] == 0.0  # a degenerate plane

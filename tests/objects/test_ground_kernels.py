@@ -1,7 +1,7 @@
 import numpy as np
 
 from casnav.objects._ground_kernels import best_plane, grid_samples, ground_mask, inlier_normal_equations
-from casnav.objects.ground import _plane_height_m, plane_heights_m
+from casnav.objects.ground import plane_height_m
 
 
 def test_inlier_normal_equations_equal_least_squares(rng):
@@ -86,9 +86,19 @@ def test_grid_samples_equal_the_strided_nonzero(rng):
         assert np.array_equal(d[:n], sub[ys, xs].astype(np.float64))
 
 
+def plane_heights_m(planes, f_px, cx, cy, baseline_m):
+    """Slow, obvious: ``plane_height_m`` of (K, 3) planes in numpy, ((K,), (K,))."""
+    planes = np.asarray(planes, np.float64).reshape(-1, 3)
+    a, b, c = planes[:, 0], planes[:, 1], planes[:, 2]
+    cz = (c + a * cx + b * cy) / f_px
+    k = np.sqrt(a * a + b * b + cz * cz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (np.where(k > 0, baseline_m / k, np.inf), np.where(k > 0, b / k, 0.0))
+
+
 def test_one_plane_height_equals_plane_heights(rng):
     f, cx, cy, b_m = 300.0, 160.5, 119.5, 0.12
     planes = np.vstack([rng.normal(0, 0.05, (20, 3)) + [0.0, 0.08, -8.0], np.zeros((1, 3))])
     hs, coss = plane_heights_m(planes, f, cx, cy, b_m)
     for plane, h, cos_down in zip(planes, hs, coss):
-        assert _plane_height_m(plane, f, cx, cy, b_m) == (h, cos_down)  # bit for bit
+        assert plane_height_m(plane, f, cx, cy, b_m) == (h, cos_down)  # bit for bit
